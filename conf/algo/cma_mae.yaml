@@ -1,0 +1,11 @@
+# CMA-MAE: 8 EvolutionStrategyEmitters on the lr-0.1 search archive (search.md §2.3).
+defaults:
+  - algo_schema
+  - _self_
+name: cma_mae
+kind: cma_mae
+num_emitters: 8
+batch_size: 37
+ranker: imp
+selection_rule: mu
+restart_rule: basic

@@ -1,0 +1,17 @@
+# DSAS: surrogate + CMA-MAEGA inner loop with surrogate gradients (search.md §2.1, §3, §4).
+defaults:
+  - algo_schema
+  - _self_
+name: dsas
+kind: dsas
+num_emitters: 8
+batch_size: 37
+ranker: imp
+selection_rule: filter
+restart_rule: basic
+lr: 1.0
+grad_opt: gradient_ascent
+normalize_grad: true
+inner_itrs: 10000
+initial_sols: 100
+downsample: true

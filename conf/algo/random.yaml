@@ -1,0 +1,8 @@
+# Random search: uniform samples over the nominal scenario space (search.md §2.5).
+defaults:
+  - algo_schema
+  - _self_
+name: random
+kind: random
+num_emitters: 1
+batch_size: 100

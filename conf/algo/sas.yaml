@@ -1,0 +1,14 @@
+# SAS: surrogate + CMA-MAE inner loop (search.md §2.2, §3, §4).
+defaults:
+  - algo_schema
+  - _self_
+name: sas
+kind: sas
+num_emitters: 8
+batch_size: 37
+ranker: imp
+selection_rule: mu
+restart_rule: basic
+inner_itrs: 10000
+initial_sols: 100
+downsample: true

@@ -1,0 +1,34 @@
+# sasgen: one experiment = one algorithm on one domain (paper Sec. 5).
+#   python -m sasgen algo=dsas domain=collab1
+#   python -m sasgen -m algo=random,cma_mae domain=teleop seed=1,2,3
+defaults:
+  - config_schema
+  - algo: cma_mae
+  - domain: teleop
+  - surrogate: occupancy
+  - eval: local
+  - optional tuning: ${algo}_${domain}
+  - experiment: null
+  - _self_
+
+seed: 0
+budget: 10000          # total real evaluations (paper: 10,000)
+device: auto           # auto | cpu | cuda (surrogate training and inference)
+progress: true         # progress bar (silent when stdout is not a terminal)
+resume: null           # path of a run dir to continue (see README, "Resume")
+checkpoint: true
+
+tracking:
+  enabled: true
+  uri: sqlite:///mlflow.db
+  experiment: sasgen
+
+hydra:
+  job:
+    name: sasgen
+    chdir: false
+  run:
+    dir: outputs/${now:%Y-%m-%d}/${now:%H-%M-%S}_${hydra.runtime.choices.algo}_${hydra.runtime.choices.domain}_s${seed}
+  sweep:
+    dir: multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
+    subdir: ${hydra.job.num}_${hydra.job.override_dirname}

@@ -1,0 +1,32 @@
+# Shared control teleoperation (domains.md §3, search.md §1.1).
+# Solution: [x0, y0 (user goal), x1, y1 (distractor), d1..d5 (waypoint y-offsets)].
+defaults:
+  - domain_schema
+  - _self_
+name: teleop
+kind: teleop
+solution_dim: 9
+x0: [0.6, 0.05, 0.6, 0.05, 0.0, 0.0, 0.0, 0.0, 0.0]
+sigma0: 0.01
+map_elites:
+  x0: [0.6, 0.05, 0.6, 0.05, 0.0, 0.0, 0.0, 0.0, 0.0]
+  sigma: [0.01, 0.01, 0.01, 0.01, 0.005, 0.005, 0.005, 0.005, 0.005]
+  batch_size: 20
+final_archive:
+  dims: [25, 100]
+  ranges: [[0.0, 0.32], [0.0, 0.112]]
+search_archive:
+  dims: [25, 100]
+  ranges: [[0.0, 0.32], [0.0, 0.112]]
+  learning_rate: 0.1
+  threshold_min: 0.0
+downsample_dims: [5, 20]
+objective_norm: 10.0
+objective_range: [0.0, 10.0]
+reg_coeff: 1.0
+occupancy_channels: 1
+teleop:
+  method: shared_autonomy
+  max_time: 10.0
+  waypoint_start: [0.41, 0.05]
+  num_waypoints: 5

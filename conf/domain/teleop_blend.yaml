@@ -1,0 +1,9 @@
+# Teleoperation with policy blending (App. G.1, domains.md §3.3): 20 s limit.
+defaults:
+  - teleop
+  - _self_
+name: teleop_blend
+objective_range: [0.0, 20.0]
+teleop:
+  method: blend
+  max_time: 20.0

@@ -1,0 +1,9 @@
+# Dask distributed: a LocalCluster (workers = cores, 1 thread each) unless an address or a
+# scheduler file names an existing cluster (ecosystem.md §6).
+kind: dask
+address: null
+scheduler_file: null
+n_workers: null
+chunk_size: 4
+timeout_s: 60.0
+dashboard: false

@@ -1,0 +1,28 @@
+"""``python -m sasgen``: one experiment per invocation; ``-m`` sweeps (Hydra multirun)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import hydra
+from hydra.core.hydra_config import HydraConfig
+from omegaconf import DictConfig
+
+from sasgen.config import register_configs
+
+CONF_DIR = str(Path(__file__).resolve().parents[1] / "conf")
+
+register_configs()
+
+
+@hydra.main(version_base="1.3", config_path=CONF_DIR, config_name="config")
+def main(cfg: DictConfig) -> float:
+    """Runs one experiment and returns its final QD-score (for Hydra sweepers)."""
+    from sasgen.run import run
+
+    result = run(cfg, output_dir=HydraConfig.get().runtime.output_dir)
+    return float(result.metrics.get("archive/qd_score", 0.0))
+
+
+if __name__ == "__main__":
+    main()

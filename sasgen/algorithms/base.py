@@ -1,0 +1,189 @@
+"""What every search algorithm shares: the final archive, real evaluations, failure records.
+
+Data flows one way: the algorithm asks its emitters for scenarios, the evaluator simulates them,
+successful results go to the final (ground-truth) archive with the raw objective and 2-D
+measures, and the algorithm's own search archive gets the regularized objective (`search.md`
+§5). Failed evaluations are counted, recorded with their reason and kept out of every archive.
+"""
+
+from __future__ import annotations
+
+import abc
+import dataclasses
+import math
+import time
+from typing import Any
+
+import numpy as np
+
+from sasgen.domains.base import Domain, ScenarioResult
+from sasgen.eval.base import Evaluator
+from sasgen.qd.archives import FINAL_EXTRA_FIELDS, archive_metrics, make_archive
+
+__all__ = ["SearchAlgorithm", "FailureRecord", "FAILED_OBJECTIVE"]
+
+#: Objective told to a scheduler for a failed or skipped solution: far below threshold_min, so
+#: it never enters the search archive and ranks last in every emitter (`search.md` §11, item 5).
+FAILED_OBJECTIVE = -1000.0
+
+
+@dataclasses.dataclass
+class FailureRecord:
+    """One failed evaluation (logged as the ``failures.csv`` artifact)."""
+
+    itr: int
+    eval_index: int
+    seed: int
+    reason: str
+    solution: list[float]
+
+
+class SearchAlgorithm(abc.ABC):
+    """Base class of the QD search algorithms.
+
+    Subclasses implement :meth:`step`, one outer iteration. The object is picklable without
+    its domain (checkpoints); :meth:`attach` gives it a domain again after loading.
+
+    Args:
+        domain: The scenario domain.
+        algo_cfg: The ``algo`` config node.
+        budget: Total number of real evaluations.
+        seed: Master seed; every random draw of the run flows from it.
+    """
+
+    def __init__(self, *, domain: Domain, algo_cfg: Any, budget: int, seed: int) -> None:
+        self.domain = domain
+        self.algo_cfg = algo_cfg
+        self.budget = int(budget)
+        self.seed = int(seed)
+        self.rng = np.random.default_rng(seed)
+        self.final_archive = make_archive(
+            domain.final_archive,
+            solution_dim=domain.solution_dim,
+            seed=int(self.rng.integers(2**31)),
+            extra_fields=FINAL_EXTRA_FIELDS,
+        )
+        self.itr = 0
+        self.evals = 0
+        self.failed = 0
+        self.failures: list[FailureRecord] = []
+        self.failure_counts: dict[str, int] = {}
+        self.elapsed_s = 0.0
+
+    # ------------------------------------------------------------------ pickling
+
+    def __getstate__(self) -> dict:
+        state = self.__dict__.copy()
+        state["domain"] = None
+        return state
+
+    def attach(self, domain: Domain) -> None:
+        """Re-attaches the domain after unpickling a checkpoint."""
+        self.domain = domain
+
+    # ------------------------------------------------------------------ loop
+
+    @property
+    def done(self) -> bool:
+        return self.evals >= self.budget
+
+    @property
+    def remaining(self) -> int:
+        return max(0, self.budget - self.evals)
+
+    def iterate(self, evaluator: Evaluator) -> dict[str, float]:
+        """Runs one outer iteration and returns its metrics (step = ``self.itr`` after it)."""
+        start = time.perf_counter()
+        self.itr += 1
+        metrics = self.step(evaluator)
+        itr_s = time.perf_counter() - start
+        self.elapsed_s += itr_s
+        metrics.update(self.metrics())
+        metrics["time/itr_s"] = itr_s
+        metrics["time/total_s"] = self.elapsed_s
+        return metrics
+
+    @abc.abstractmethod
+    def step(self, evaluator: Evaluator) -> dict[str, float]:
+        """One outer iteration: ask, evaluate, tell. Returns iteration-specific metrics."""
+
+    def metrics(self) -> dict[str, float]:
+        """Final-archive metrics (every reported metric is computed on it) and counters."""
+        m = archive_metrics(
+            self.final_archive, prefix="archive", objective_range=self.domain.objective_range
+        )
+        m["evals/total"] = self.evals
+        m["evals/failed"] = self.failed
+        return m
+
+    # ------------------------------------------------------------------ real evaluations
+
+    def evaluate(self, evaluator: Evaluator, solutions: np.ndarray) -> list[ScenarioResult]:
+        """Evaluates ``solutions`` for real and inserts successes into the final archive.
+
+        One seed per solution is drawn from the master generator, so results do not depend on
+        how the evaluator distributes the batch.
+        """
+        solutions = np.asarray(solutions, dtype=np.float64)
+        n = len(solutions)
+        if n == 0:
+            return []
+        if n > self.remaining:
+            raise RuntimeError(f"asked to evaluate {n} scenarios with {self.remaining} left")
+        seeds = self.rng.integers(0, 2**31 - 1, size=n)
+        t0 = time.perf_counter()
+        results = evaluator.evaluate(solutions, seeds)
+        self._last_eval_s = time.perf_counter() - t0
+        ok = [i for i, r in enumerate(results) if r.ok]
+        for i, r in enumerate(results):
+            if not r.ok:
+                self.failed += 1
+                kind = r.reason.split(":")[0]
+                self.failure_counts[kind] = self.failure_counts.get(kind, 0) + 1
+                self.failures.append(
+                    FailureRecord(self.itr, self.evals + i, int(seeds[i]), r.reason,
+                                  solutions[i].tolist())
+                )
+        if ok:
+            self.final_archive.add(
+                solutions[ok],
+                np.array([results[i].objective for i in ok]),
+                np.stack([results[i].measures for i in ok]),
+                seed=seeds[ok].astype(np.int64),
+                search_objective=np.array([results[i].search_objective for i in ok]),
+            )
+        self.evals += n
+        return results
+
+    def batch_metrics(self, results: list[ScenarioResult]) -> dict[str, float]:
+        ok = [r for r in results if r.ok]
+        m = {
+            "evals/batch": float(len(results)),
+            "evals/batch_failed": float(len(results) - len(ok)),
+            "time/eval_s": getattr(self, "_last_eval_s", 0.0),
+        }
+        if ok:
+            m["evals/batch_mean_objective"] = float(np.mean([r.objective for r in ok]))
+            m["evals/batch_mean_search_objective"] = float(
+                np.mean([r.search_objective for r in ok])
+            )
+        else:
+            m["evals/batch_mean_objective"] = math.nan
+        return m
+
+    def search_tell_arrays(
+        self, results: list[ScenarioResult], n_asked: int
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Objectives and measures to tell a scheduler for ``n_asked`` asked solutions.
+
+        Successful results get the regularized objective and the search measures; failed and
+        budget-truncated solutions get :data:`FAILED_OBJECTIVE` and in-range dummy measures.
+        """
+        spec = self.domain.search_archive
+        objective = np.full(n_asked, FAILED_OBJECTIVE)
+        measures = np.tile(np.array([lo for lo, _ in spec.ranges], dtype=np.float64), (n_asked, 1))
+        for i, r in enumerate(results):
+            if r.ok:
+                objective[i] = r.search_objective
+                measures[i] = r.search_measures
+        return objective, measures

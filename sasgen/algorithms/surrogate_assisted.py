@@ -1,0 +1,257 @@
+"""SAS and DSAS: surrogate-assisted scenario generation (paper App. A, Algorithm 1).
+
+Outer loop (`search.md` §3): 100 uniform initial evaluations; then per outer iteration
+(a) retrain the surrogate on every successful real evaluation, (b) run ``inner_itrs`` QD
+iterations on the surrogate in a fresh surrogate archive with fresh emitters (CMA-MAE for SAS,
+CMA-MAEGA with surrogate gradients for DSAS, `search.md` §4), (c) downsample the surrogate
+archive to one uniformly drawn elite per block, (d) evaluate the picks for real, add them to
+the final archive and the dataset. The run stops at exactly ``budget`` evaluations.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from ribs.emitters import EvolutionStrategyEmitter
+from ribs.schedulers import Scheduler
+
+from sasgen.algorithms.base import FAILED_OBJECTIVE, SearchAlgorithm
+from sasgen.config import AlgoKind
+from sasgen.domains.base import Domain, ScenarioResult
+from sasgen.eval.base import Evaluator
+from sasgen.qd.archives import make_scheduler_archive
+from sasgen.qd.downsample import downsample_elites
+from sasgen.qd.emitters import CountingGradientArborescenceEmitter
+
+__all__ = ["SurrogateAssistedSearch", "surrogate_errors"]
+
+log = logging.getLogger("sasgen")
+
+
+def surrogate_errors(
+    predicted: np.ndarray, results: list[ScenarioResult], *, domain: Domain, final_archive
+) -> dict[str, float]:
+    """Surrogate accuracy on freshly evaluated scenarios (`search.md` §9, paper Table 1).
+
+    Args:
+        predicted: Raw model outputs ``(n, 3)`` = [objective/N, m1, m2] for the scenarios.
+        results: Their real results (failed ones are ignored).
+        domain: For N and the measure names.
+        final_archive: For the grid cells (2-D ``index_of``).
+
+    Returns:
+        ``surrogate/mae_objective`` (seconds: the prediction times N against the regularized
+        objective the model learns), ``surrogate/mae_<measure>``, ``surrogate/cell_hit``
+        (fraction landing in their true final-archive cell) and ``surrogate/cell_manhattan``
+        (mean |Δi1| + |Δi2| between predicted and true cells).
+    """
+    ok = [i for i, r in enumerate(results) if r.ok]
+    if not ok:
+        return {}
+    pred = np.asarray(predicted, dtype=np.float64)[ok]
+    true_obj = np.array([results[i].search_objective for i in ok])
+    true_meas = np.stack([results[i].measures for i in ok])
+    m = {"surrogate/mae_objective": float(np.mean(np.abs(pred[:, 0] * domain.objective_norm - true_obj)))}
+    for j, name in enumerate(domain.measure_names):
+        m[f"surrogate/mae_{name}"] = float(np.mean(np.abs(pred[:, 1 + j] - true_meas[:, j])))
+    finite = np.all(np.isfinite(pred[:, 1:]), axis=1)
+    if finite.any():
+        p_idx = np.asarray(final_archive.int_to_grid_index(final_archive.index_of(pred[finite, 1:])))
+        t_idx = np.asarray(final_archive.int_to_grid_index(final_archive.index_of(true_meas[finite])))
+        m["surrogate/cell_hit"] = float(np.mean(np.all(p_idx == t_idx, axis=1)))
+        m["surrogate/cell_manhattan"] = float(np.mean(np.abs(p_idx - t_idx).sum(axis=1)))
+    return m
+
+
+class SurrogateAssistedSearch(SearchAlgorithm):
+    """SAS (``algo.kind=sas``) or DSAS (``algo.kind=dsas``).
+
+    Args:
+        domain: The scenario domain.
+        algo_cfg: The ``algo`` config (inner_itrs, initial_sols, emitter settings).
+        surrogate_cfg: The ``surrogate`` config (architecture and training).
+        budget: Total real evaluations.
+        seed: Master seed.
+        device: ``auto`` | ``cpu`` | ``cuda``.
+    """
+
+    def __init__(
+        self, *, domain: Domain, algo_cfg: Any, surrogate_cfg: Any, budget: int, seed: int,
+        device: str = "auto",
+    ) -> None:
+        super().__init__(domain=domain, algo_cfg=algo_cfg, budget=budget, seed=seed)
+        from sasgen.surrogates import SurrogateDataset, SurrogateModel
+
+        self.kind = AlgoKind(algo_cfg.kind)
+        self.dqd = self.kind is AlgoKind.dsas
+        self.model = SurrogateModel(
+            solution_dim=domain.solution_dim,
+            occupancy_channels=domain.occupancy_channels,
+            objective_norm=domain.objective_norm,
+            cfg=surrogate_cfg,
+            device=device,
+            seed=seed + 420,
+        )
+        self.dataset = SurrogateDataset(
+            solution_dim=domain.solution_dim, occupancy_channels=domain.occupancy_channels,
+            reproduce_metadata_bug=bool(_get(surrogate_cfg, "reproduce_metadata_bug", False)),
+        )
+        self.surrogate_archive = None
+        self.totals = {"zero_parent": 0, "nonfinite_predictions": 0, "train_failures": 0,
+                       "empty_archive_fallbacks": 0}
+
+    # ------------------------------------------------------------------ outer loop
+
+    def step(self, evaluator: Evaluator) -> dict[str, float]:
+        metrics: dict[str, float] = {}
+        if self.itr == 1 or len(self.dataset) == 0:
+            solutions = self.domain.sample_uniform(self.rng, min(int(self.algo_cfg.initial_sols), self.remaining))
+            results = self.evaluate(evaluator, solutions)
+            self._add_to_dataset(solutions, results)
+            metrics.update(self.batch_metrics(results))
+            return metrics
+
+        t0 = time.perf_counter()
+        metrics.update(self._train())
+        metrics["time/train_s"] = time.perf_counter() - t0
+
+        t0 = time.perf_counter()
+        inner = self._inner_loop()
+        metrics.update(inner)
+        metrics["time/inner_s"] = time.perf_counter() - t0
+
+        picks = downsample_elites(self.surrogate_archive, self.domain.downsample_dims, self.rng) \
+            if self.algo_cfg.downsample else self._all_elites()
+        solutions = picks["solution"][: self.remaining]
+        metrics["surrogate/picks"] = float(len(picks["solution"]))
+        if len(solutions) == 0:
+            # Nothing to evaluate (e.g. every prediction was non-finite): fall back to uniform
+            # samples so that the run makes progress; counted.
+            self.totals["empty_archive_fallbacks"] += 1
+            log.warning("surrogate archive is empty; evaluating uniform samples instead")
+            solutions = self.domain.sample_uniform(self.rng, min(int(self.algo_cfg.initial_sols), self.remaining))
+        predicted = self.model.predict(self.domain.surrogate_input(np.array(solutions, copy=True)))
+        results = self.evaluate(evaluator, solutions)
+        metrics.update(surrogate_errors(predicted, results, domain=self.domain,
+                                        final_archive=self.final_archive))
+        self._add_to_dataset(solutions, results)
+        metrics.update(self.batch_metrics(results))
+        metrics.update({f"surrogate/total_{k}": float(v) for k, v in self.totals.items()})
+        return metrics
+
+    def _all_elites(self) -> dict[str, np.ndarray]:
+        return self.surrogate_archive.data(["solution", "objective", "measures"])
+
+    def _add_to_dataset(self, solutions: np.ndarray, results: list[ScenarioResult]) -> None:
+        ok = [i for i, r in enumerate(results) if r.ok]
+        if not ok:
+            return
+        raw = np.asarray(solutions, dtype=np.float64)[ok]
+        targets = np.array(
+            [[results[i].search_objective / self.domain.objective_norm, *results[i].measures]
+             for i in ok]
+        )
+        occupancy = np.stack([results[i].occupancy for i in ok])
+        self.dataset.add(self.domain.surrogate_input(np.array(raw, copy=True)), occupancy, targets)
+
+    def _train(self) -> dict[str, float]:
+        from sasgen.surrogates import SurrogateError
+
+        try:
+            losses = self.model.train(self.dataset)
+        except SurrogateError as exc:
+            self.totals["train_failures"] += 1
+            log.error("surrogate training failed, keeping the previous weights: %s", exc)
+            return {"surrogate/train_failed": 1.0}
+        return {f"surrogate/{k}": float(v) for k, v in losses.items()
+                if isinstance(v, (int, float)) and math.isfinite(v)}
+
+    # ------------------------------------------------------------------ inner loop
+
+    def _make_scheduler(self) -> Scheduler:
+        cfg = self.algo_cfg
+        archive = make_scheduler_archive(
+            self.domain.search_archive, solution_dim=self.domain.solution_dim,
+            seed=int(self.rng.integers(2**31)),
+        )
+        seeds = self.rng.integers(0, 2**31 - 1, size=int(cfg.num_emitters))
+        common = dict(x0=self.domain.x0, sigma0=self.domain.sigma0, ranker=cfg.ranker,
+                      selection_rule=cfg.selection_rule, restart_rule=cfg.restart_rule,
+                      bounds=None, batch_size=int(cfg.batch_size))
+        if self.dqd:
+            emitters = [
+                CountingGradientArborescenceEmitter(
+                    archive, zero_parent=cfg.zero_parent, lr=float(cfg.lr),
+                    grad_opt=cfg.grad_opt, normalize_grad=bool(cfg.normalize_grad),
+                    es="cma_es", seed=int(s), **common)
+                for s in seeds
+            ]
+        else:
+            emitters = [EvolutionStrategyEmitter(archive, es="cma_es", seed=int(s), **common)
+                        for s in seeds]
+        self.surrogate_archive = archive
+        return Scheduler(archive, emitters, add_mode="batch")
+
+    def _guard(self, objective, measures, finite):
+        bad = ~np.asarray(finite, dtype=bool)
+        if bad.any():
+            self.totals["nonfinite_predictions"] += int(bad.sum())
+            objective = np.where(bad, FAILED_OBJECTIVE, objective)
+            lows = np.array([lo for lo, _ in self.domain.search_archive.ranges])
+            measures = np.where(bad[:, None], lows[None, :], measures)
+        return objective, measures, int(bad.sum())
+
+    def _inner_loop(self) -> dict[str, float]:
+        from sasgen.surrogates import SurrogateScorer
+
+        scorer = SurrogateScorer(self.model, self.domain)
+        scheduler = self._make_scheduler()
+        nonfinite = 0
+        for _ in range(int(self.algo_cfg.inner_itrs)):
+            if self.dqd:
+                sols = scheduler.ask_dqd()
+                obj, meas, jac, finite = scorer.score_with_jacobian(sols)
+                obj, meas, nb = self._guard(obj, meas, finite)
+                jac = np.where(np.isfinite(jac), jac, 0.0)
+                nonfinite += nb
+                scheduler.tell_dqd(obj, meas, jac)
+            sols = scheduler.ask()
+            obj, meas, finite = scorer.score(sols)
+            obj, meas, nb = self._guard(obj, meas, finite)
+            nonfinite += nb
+            scheduler.tell(obj, meas)
+        zero = sum(getattr(e, "zero_parent_events", 0) for e in scheduler.emitters)
+        self.totals["zero_parent"] += zero
+        stats = self.surrogate_archive.stats
+        return {
+            "surrogate_archive/num_elites": float(stats.num_elites),
+            "surrogate_archive/coverage": float(stats.coverage),
+            "surrogate_archive/qd_score": float(stats.qd_score),
+            "inner/zero_parent_events": float(zero),
+            "inner/nonfinite_predictions": float(nonfinite),
+            "inner/restarts": float(sum(getattr(e, "restarts", 0) for e in scheduler.emitters)),
+        }
+
+    # ------------------------------------------------------------------ artifacts
+
+    def write_artifacts(self, output_dir: Path) -> list[tuple[Path, str]]:
+        """Final surrogate weights and the dataset, so a run can be analysed later."""
+        sdir = Path(output_dir) / "surrogate"
+        sdir.mkdir(parents=True, exist_ok=True)
+        model_path = sdir / "model.pt"
+        self.model.save(model_path)
+        data_path = sdir / "dataset.npz"
+        self.dataset.save(data_path)
+        return [(model_path, "surrogate"), (data_path, "surrogate")]
+
+
+def _get(cfg: Any, key: str, default: Any) -> Any:
+    try:
+        return cfg.get(key, default)
+    except AttributeError:
+        return default

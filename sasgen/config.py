@@ -1,0 +1,275 @@
+"""Typed configuration schemas (Hydra structured configs).
+
+The top level, the domain and the algorithm are typed: a mistyped key or a wrong-typed value
+fails when Hydra composes the config, and :func:`validate` checks value ranges before any work
+starts. YAML files under ``conf/`` hold the values (paper settings, `search.md` §2, §12).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+from typing import Any, List, Optional
+
+from hydra.core.config_store import ConfigStore
+from omegaconf import MISSING
+
+
+class DomainKind(str, enum.Enum):
+    teleop = "teleop"
+    collab = "collab"
+
+
+class AlgoKind(str, enum.Enum):
+    random = "random"
+    map_elites = "map_elites"
+    cma_mae = "cma_mae"
+    sas = "sas"
+    dsas = "dsas"
+
+
+class TeleopMethod(str, enum.Enum):
+    shared_autonomy = "shared_autonomy"  # hindsight optimisation, `domains.md` §3.3
+    blend = "blend"  # policy blending, App. G.1
+
+
+class CollabMeasures(str, enum.Enum):
+    dist_gp = "dist_gp"  # Collaboration I: min goal distance x max wrong-goal probability
+    path_overlap = "path_overlap"  # Collaboration II: robot path length x total wait time
+
+
+class CollabObjective(str, enum.Enum):
+    time = "time"  # completion time T (failure scenarios)
+    team_performance = "team_performance"  # 100 - T (App. I)
+
+
+@dataclasses.dataclass
+class ArchiveConfig:
+    """A pyribs GridArchive layout. ``learning_rate: null`` = plain elitist archive."""
+
+    dims: List[int] = MISSING
+    ranges: List[List[float]] = MISSING
+    learning_rate: Optional[float] = None
+    threshold_min: Optional[float] = None  # None = -inf (plain archive)
+
+
+@dataclasses.dataclass
+class MapElitesConfig:
+    """Domain-dependent MAP-Elites settings (`search.md` §2.4)."""
+
+    x0: List[float] = MISSING
+    sigma: List[float] = MISSING  # one value (isotropic) or one per dimension
+    batch_size: int = MISSING
+
+
+@dataclasses.dataclass
+class TeleopConfig:
+    """Shared control teleoperation (`domains.md` §3)."""
+
+    method: TeleopMethod = TeleopMethod.shared_autonomy
+    max_time: float = 10.0  # 20 s for policy blending
+    waypoint_start: List[float] = dataclasses.field(default_factory=lambda: [0.41, 0.05])
+    num_waypoints: int = 5
+
+
+@dataclasses.dataclass
+class RepairConfig:
+    """MIQP scenario repair (App. C, `domains.md` §4.2)."""
+
+    time_limit_s: float = 2.0
+    half_size: float = 0.025 + 1e-6
+
+
+@dataclasses.dataclass
+class CollabConfig:
+    """Shared workspace collaboration (`domains.md` §4)."""
+
+    measures: CollabMeasures = CollabMeasures.dist_gp
+    objective: CollabObjective = CollabObjective.time
+    human_search: bool = False  # App. G.2: 11-D solutions, stochastic human
+    max_time: float = 100.0
+    human_vel_coeff: float = 0.5
+    softmax_temperature: float = 1000.0
+    self_collision: bool = True
+    repair: RepairConfig = dataclasses.field(default_factory=RepairConfig)
+
+
+@dataclasses.dataclass
+class DomainConfig:
+    """Everything a domain needs, including its domain-dependent search settings."""
+
+    name: str = MISSING
+    kind: DomainKind = MISSING
+    solution_dim: int = MISSING
+    x0: List[float] = MISSING
+    sigma0: float = MISSING
+    map_elites: MapElitesConfig = dataclasses.field(default_factory=MapElitesConfig)
+    final_archive: ArchiveConfig = dataclasses.field(default_factory=ArchiveConfig)
+    search_archive: ArchiveConfig = dataclasses.field(default_factory=ArchiveConfig)
+    downsample_dims: List[int] = MISSING
+    objective_norm: float = MISSING
+    objective_range: List[float] = MISSING
+    reg_coeff: float = 1.0
+    occupancy_channels: int = MISSING
+    teleop: Optional[TeleopConfig] = None
+    collab: Optional[CollabConfig] = None
+
+
+@dataclasses.dataclass
+class AlgoConfig:
+    """Search algorithm settings; every pyribs setting is explicit (`search.md` §2, §11)."""
+
+    name: str = MISSING
+    kind: AlgoKind = MISSING
+    num_emitters: int = 1
+    batch_size: int = 100  # per emitter; MAP-Elites takes the domain's batch size
+    ranker: str = "imp"
+    selection_rule: str = "mu"
+    restart_rule: str = "basic"
+    # Gradient arborescence (DSAS)
+    lr: float = 1.0
+    grad_opt: str = "gradient_ascent"
+    normalize_grad: bool = True
+    # Surrogate-assisted outer loop (SAS / DSAS)
+    inner_itrs: int = 10_000
+    initial_sols: int = 100
+    downsample: bool = True
+    zero_parent: str = "keep"  # what to do on the GAE zero-parent quirk: keep | skip
+
+
+@dataclasses.dataclass
+class EvalConfig:
+    """Where evaluations run (`ecosystem.md` §6)."""
+
+    kind: str = "local"  # local | dask
+    address: Optional[str] = None  # dask scheduler address; None = LocalCluster
+    scheduler_file: Optional[str] = None
+    n_workers: Optional[int] = None  # None = number of cores
+    chunk_size: int = 4  # solutions per task
+    timeout_s: float = 60.0  # per-scenario wall-clock limit
+    dashboard: bool = False
+
+
+@dataclasses.dataclass
+class TrackingConfig:
+    """Experiment tracking (MLflow by default)."""
+
+    enabled: bool = True
+    uri: str = "sqlite:///mlflow.db"
+    experiment: str = "sasgen"
+    run_name: Optional[str] = None
+    heatmap_every: int = 0  # also log a heatmap every k iterations (0 = only at the end)
+
+
+@dataclasses.dataclass
+class Config:
+    """Top-level run configuration."""
+
+    algo: AlgoConfig = dataclasses.field(default_factory=AlgoConfig)
+    domain: DomainConfig = dataclasses.field(default_factory=DomainConfig)
+    surrogate: Any = None
+    eval: EvalConfig = dataclasses.field(default_factory=EvalConfig)
+    tracking: TrackingConfig = dataclasses.field(default_factory=TrackingConfig)
+    seed: int = 0
+    budget: int = 10_000
+    device: str = "auto"
+    progress: bool = True
+    resume: Optional[str] = None
+    checkpoint: bool = True
+
+
+def register_configs() -> None:
+    """Registers the schemas in Hydra's ConfigStore (called before composition)."""
+    cs = ConfigStore.instance()
+    cs.store(name="config_schema", node=Config)
+    cs.store(group="domain", name="domain_schema", node=DomainConfig)
+    cs.store(group="algo", name="algo_schema", node=AlgoConfig)
+
+
+class ConfigError(ValueError):
+    """A config value is out of range; the message names the key and what is allowed."""
+
+
+def _require(cond: bool, key: str, msg: str) -> None:
+    if not cond:
+        raise ConfigError(f"invalid config: {key}: {msg}")
+
+
+def _check_archive(key: str, arch: Any, *, soft: bool) -> None:
+    dims, ranges = list(arch.dims), [list(r) for r in arch.ranges]
+    _require(len(dims) > 0, f"{key}.dims", "must list at least one measure")
+    _require(all(int(d) > 0 for d in dims), f"{key}.dims", f"must be positive, got {dims}")
+    _require(len(ranges) == len(dims), f"{key}.ranges",
+             f"needs one [low, high] per dim ({len(dims)}), got {len(ranges)}")
+    for i, r in enumerate(ranges):
+        _require(len(r) == 2 and r[0] < r[1], f"{key}.ranges[{i}]", f"must be [low, high], got {r}")
+    if soft:
+        lr = arch.learning_rate
+        _require(lr is not None and 0.0 < lr <= 1.0, f"{key}.learning_rate",
+                 f"must be in (0, 1], got {lr}")
+        _require(arch.threshold_min is not None, f"{key}.threshold_min",
+                 "must be set for a CMA-MAE archive")
+
+
+def validate(cfg: Any) -> None:
+    """Checks every value before any work starts (issue: bad input fails fast, key named).
+
+    Raises:
+        ConfigError: naming the offending key and the allowed values.
+    """
+    _require(int(cfg.budget) > 0, "budget", f"must be > 0, got {cfg.budget}")
+    _require(str(cfg.device) in ("auto", "cpu", "cuda"), "device",
+             f"must be one of ['auto', 'cpu', 'cuda'], got {cfg.device!r}")
+    if str(cfg.device) == "cuda":
+        import torch
+
+        _require(torch.cuda.is_available(), "device", "cuda requested but no GPU is available")
+    d = cfg.domain
+    _require(len(d.x0) == d.solution_dim, "domain.x0",
+             f"needs solution_dim={d.solution_dim} values, got {len(d.x0)}")
+    _require(len(d.map_elites.x0) == d.solution_dim, "domain.map_elites.x0",
+             f"needs solution_dim={d.solution_dim} values, got {len(d.map_elites.x0)}")
+    _require(len(d.map_elites.sigma) in (1, d.solution_dim), "domain.map_elites.sigma",
+             f"needs 1 or {d.solution_dim} values, got {len(d.map_elites.sigma)}")
+    _require(d.map_elites.batch_size > 0, "domain.map_elites.batch_size", "must be > 0")
+    _require(d.sigma0 > 0, "domain.sigma0", f"must be > 0, got {d.sigma0}")
+    _require(d.objective_norm > 0, "domain.objective_norm", "must be > 0")
+    _require(len(d.objective_range) == 2 and d.objective_range[0] < d.objective_range[1],
+             "domain.objective_range", f"must be [min, max], got {list(d.objective_range)}")
+    _require(d.occupancy_channels in (1, 2), "domain.occupancy_channels", "must be 1 or 2")
+    _check_archive("domain.final_archive", d.final_archive, soft=False)
+    _check_archive("domain.search_archive", d.search_archive, soft=True)
+    fdim, sdim = len(d.final_archive.dims), len(d.search_archive.dims)
+    _require(sdim >= fdim, "domain.search_archive.dims",
+             f"must contain the {fdim} final measures first, got {sdim} dims")
+    _require(len(d.downsample_dims) == sdim, "domain.downsample_dims",
+             f"needs one value per search-archive dim ({sdim}), got {len(d.downsample_dims)}")
+    for i, (a, b) in enumerate(zip(d.search_archive.dims, d.downsample_dims)):
+        _require(0 < b <= a, f"domain.downsample_dims[{i}]", f"must be in [1, {a}], got {b}")
+    if d.kind == DomainKind.teleop:
+        _require(d.teleop is not None, "domain.teleop", "a teleop domain needs its teleop section")
+        _require(d.teleop.max_time > 0, "domain.teleop.max_time", "must be > 0")
+    else:
+        _require(d.collab is not None, "domain.collab", "a collab domain needs its collab section")
+        _require(d.collab.max_time > 0, "domain.collab.max_time", "must be > 0")
+    a = cfg.algo
+    _require(a.num_emitters > 0, "algo.num_emitters", f"must be > 0, got {a.num_emitters}")
+    _require(a.batch_size > 0, "algo.batch_size", f"must be > 0, got {a.batch_size}")
+    _require(a.ranker in ("imp", "2imp", "obj", "2obj", "rd", "2rd", "nov"), "algo.ranker",
+             f"unknown ranker {a.ranker!r}")
+    _require(a.selection_rule in ("mu", "filter"), "algo.selection_rule",
+             f"must be one of ['mu', 'filter'], got {a.selection_rule!r}")
+    _require(a.restart_rule in ("basic", "no_improvement"), "algo.restart_rule",
+             f"must be one of ['basic', 'no_improvement'], got {a.restart_rule!r}")
+    _require(a.zero_parent in ("keep", "skip"), "algo.zero_parent",
+             f"must be one of ['keep', 'skip'], got {a.zero_parent!r}")
+    if a.kind in (AlgoKind.sas, AlgoKind.dsas):
+        _require(a.inner_itrs > 0, "algo.inner_itrs", f"must be > 0, got {a.inner_itrs}")
+        _require(a.initial_sols > 0, "algo.initial_sols", f"must be > 0, got {a.initial_sols}")
+        _require(cfg.surrogate is not None and "name" in cfg.surrogate, "surrogate",
+                 "the surrogate algorithms need a surrogate config (surrogate=occupancy|mlp)")
+    e = cfg.eval
+    _require(e.kind in ("local", "dask"), "eval.kind",
+             f"must be one of ['local', 'dask'], got {e.kind!r}")
+    _require(e.chunk_size > 0, "eval.chunk_size", "must be > 0")
+    _require(e.timeout_s >= 0, "eval.timeout_s", "must be >= 0 (0 disables the limit)")

@@ -1,0 +1,54 @@
+"""Downsampling of a surrogate archive before real evaluation (`search.md` §3c).
+
+The surrogate archive's grid is split into blocks of ``scales = dims // downsample_dims``
+cells; from every block with at least one elite ONE elite is drawn uniformly at random. The
+picks are returned in block order (row-major over the downsample grid), which is the iteration
+order of the reference's fresh downsample archive.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["downsample_elites"]
+
+
+def downsample_elites(
+    archive, downsample_dims, rng: np.random.Generator
+) -> dict[str, np.ndarray]:
+    """Picks one uniformly drawn elite per occupied block of the downsample grid.
+
+    Args:
+        archive: A pyribs GridArchive (the surrogate archive).
+        downsample_dims: Downsample grid dims, one per archive dim (each divides nothing
+            special: ``scales = dims // downsample_dims`` as in the reference).
+        rng: Generator for the uniform draws.
+
+    Returns:
+        Dict with ``solution`` (k, d), ``objective`` (k,), ``measures`` (k, m) and ``block``
+        (k,) = the int index of the downsample block of each pick, sorted by block.
+    """
+    dims = np.asarray(archive.dims)
+    ddims = np.asarray(downsample_dims)
+    if ddims.shape != dims.shape:
+        raise ValueError(f"downsample_dims {list(ddims)} must have one entry per archive dim {list(dims)}")
+    scales = np.maximum(dims // ddims, 1)
+    data = archive.data(["solution", "objective", "measures", "index"])
+    if len(data["index"]) == 0:
+        empty = np.empty(0)
+        return {"solution": np.empty((0, archive.solution_dim)), "objective": empty,
+                "measures": np.empty((0, len(dims))), "block": empty.astype(int)}
+    grid = np.asarray(archive.int_to_grid_index(data["index"]))
+    block_grid = np.minimum(grid // scales, ddims - 1)
+    block = np.ravel_multi_index(tuple(block_grid.T), tuple(ddims))
+    order = np.lexsort((data["index"], block))  # by block, ties by cell index: deterministic
+    block_sorted = block[order]
+    starts = np.flatnonzero(np.r_[True, block_sorted[1:] != block_sorted[:-1]])
+    ends = np.r_[starts[1:], len(order)]
+    picks = np.array([order[s + rng.integers(e - s)] for s, e in zip(starts, ends)])
+    return {
+        "solution": data["solution"][picks],
+        "objective": data["objective"][picks],
+        "measures": data["measures"][picks],
+        "block": block[picks],
+    }

@@ -1,0 +1,83 @@
+"""Custom emitters not in pyribs 0.12 (`search.md` §11, item 1)."""
+
+from __future__ import annotations
+
+from typing import Callable
+
+import numpy as np
+from ribs.emitters import EmitterBase, GradientArborescenceEmitter
+
+__all__ = ["UniformRandomEmitter", "CountingGradientArborescenceEmitter"]
+
+
+class UniformRandomEmitter(EmitterBase):
+    """Random search: every ``ask`` returns uniform samples of the nominal scenario space.
+
+    The sampler is the domain's ``sample_uniform`` (`search.md` §2.5), so the collaboration
+    domain can choose one region per object.
+
+    Args:
+        archive: The (search) archive the scheduler inserts into; unused for sampling.
+        sampler: ``sampler(rng, n) -> (n, solution_dim)``.
+        batch_size: Solutions per ask.
+        seed: Seed of the emitter's generator.
+    """
+
+    def __init__(
+        self,
+        archive,
+        *,
+        sampler: Callable[[np.random.Generator, int], np.ndarray],
+        batch_size: int,
+        seed: int,
+    ) -> None:
+        super().__init__(
+            archive, solution_dim=archive.solution_dim, bounds=None, lower_bounds=None,
+            upper_bounds=None,
+        )
+        self._sampler = sampler
+        self._batch_size = int(batch_size)
+        self._rng = np.random.default_rng(seed)
+
+    def __getstate__(self) -> dict:
+        # The sampler is a bound method of the domain; the algorithm re-attaches it on resume.
+        state = self.__dict__.copy()
+        state["_sampler"] = None
+        return state
+
+    @property
+    def batch_size(self) -> int:
+        return self._batch_size
+
+    def ask(self) -> np.ndarray:
+        sols = np.asarray(self._sampler(self._rng, self._batch_size), dtype=np.float64)
+        if sols.shape != (self._batch_size, self.solution_dim):
+            raise ValueError(f"sampler returned shape {sols.shape}")
+        return sols
+
+
+class CountingGradientArborescenceEmitter(GradientArborescenceEmitter):
+    """pyribs' CMA-MAEGA emitter that counts (and optionally avoids) the zero-parent quirk.
+
+    With ``selection_rule="filter"`` and ``lr=1`` an iteration in which none of the candidates
+    enters the archive makes the weighted parent mean empty (= 0), so the solution point jumps
+    to the origin (`search.md` §4, QUIRK; present in pyribs 0.12). ``zero_parent="keep"``
+    reproduces that (the paper's behaviour, the default); ``"skip"`` keeps the solution point
+    where it was on such iterations. Either way :attr:`zero_parent_events` counts them.
+    """
+
+    def __init__(self, archive, *, zero_parent: str = "keep", **kwargs) -> None:
+        if zero_parent not in ("keep", "skip"):
+            raise ValueError(f"zero_parent must be 'keep' or 'skip', got {zero_parent!r}")
+        super().__init__(archive, **kwargs)
+        self.zero_parent = zero_parent
+        self.zero_parent_events = 0
+
+    def tell(self, solution, objective, measures, add_info, **fields) -> None:
+        no_parent = not np.any(np.asarray(add_info["status"]).astype(bool))
+        theta = self._grad_opt.theta.copy() if no_parent else None
+        super().tell(solution, objective, measures, add_info, **fields)
+        if no_parent:
+            self.zero_parent_events += 1
+            if self.zero_parent == "skip" and np.all(self._grad_opt.theta == 0.0):
+                self._grad_opt.reset(theta)

@@ -1,0 +1,477 @@
+"""Surrogate networks: occupancy predictor, downstream predictor and the MLP ablation.
+
+The paper's surrogate (App. B, Fig. 6) predicts in two stages (`search.md` §6.1, §6.2):
+
+1. :class:`OccupancyNet` treats the solution θ as a ``1 x 1`` image with ``C_in = solution_dim``
+   channels and expands it with transposed convolutions into ``C`` occupancy grids of
+   ``32 x 32`` cells, returned as per-channel log-probabilities (log_softmax over 1024 cells).
+2. :class:`PredictNet` maps θ and the predicted log-occupancy to ``[objective / N, m1, m2]``,
+   with a convolutional branch over the grids and a fully connected branch over θ, fused either
+   *late* (collaboration ``PredictNet``) or *early* (teleoperation ``SAPredictNet``).
+
+:class:`MLPNet` is the no-occupancy ablation (θ -> objective and measures only).
+
+Layer sizes come from the ``architecture`` block of the surrogate config
+(``conf/surrogate/occupancy.yaml``); the defaults below are the paper's.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import torch
+from torch import nn
+from torch.nn import functional as F
+
+__all__ = [
+    "GRID_SIZE",
+    "NUM_OUTPUTS",
+    "OccupancyNet",
+    "PredictNet",
+    "MLPNet",
+    "resolve_fusion",
+]
+
+GRID_SIZE = 32
+"""Side length of the occupancy grids (`search.md` §6.4)."""
+
+NUM_OUTPUTS = 3
+"""Downstream outputs: ``[objective / N, m1, m2]`` (`search.md` §6.2)."""
+
+_PAPER_LATE = {"solution_hidden": [128, 256, 128], "fused_hidden": []}
+_PAPER_EARLY = {"solution_hidden": [128], "fused_hidden": [256, 128]}
+
+
+def _get(cfg: Mapping[str, Any] | None, key: str, default: Any) -> Any:
+    if cfg is None:
+        return default
+    value = cfg.get(key, default)
+    return default if value is None else value
+
+
+def resolve_fusion(fusion: str, occupancy_channels: int) -> str:
+    """Resolves the fusion style of :class:`PredictNet`.
+
+    ``"auto"`` picks the paper's choice per domain (`search.md` §6.2): one occupancy channel
+    (teleoperation, ``SAPredictNet``) -> ``"early"``; two channels (collaboration,
+    ``PredictNet``) -> ``"late"``.
+
+    Args:
+        fusion: ``"auto"``, ``"early"`` or ``"late"``.
+        occupancy_channels: Number of occupancy grids.
+
+    Returns:
+        ``"early"`` or ``"late"``.
+    """
+    if fusion == "auto":
+        return "early" if occupancy_channels == 1 else "late"
+    if fusion not in ("early", "late"):
+        raise ValueError(f"fusion must be 'auto', 'early' or 'late', got {fusion!r}")
+    return fusion
+
+
+def _mlp(widths: Sequence[int], in_dim: int) -> tuple[nn.Sequential, int]:
+    """``Linear -> BatchNorm1d -> ReLU`` blocks (App. B); returns the stack and its out width."""
+    layers: list[nn.Module] = []
+    for width in widths:
+        layers += [nn.Linear(in_dim, int(width)), nn.BatchNorm1d(int(width)), nn.ReLU()]
+        in_dim = int(width)
+    return nn.Sequential(*layers), in_dim
+
+
+class OccupancyNet(nn.Module):
+    """Deconvolutional occupancy predictor (`search.md` §6.1).
+
+    ``ConvT(d->32, k4, s1, p0)`` 1->4, ``ConvT(32->16, k4, s2, p1)`` 4->8,
+    ``ConvT(16->8, k4, s2, p1)`` 8->16, ``ConvT(8->C, k4, s2, p1)`` 16->32, each followed by
+    BatchNorm2d and (except the last) ReLU; then log_softmax over the 1024 cells of every channel.
+
+    Args:
+        solution_dim: Input channels ``C_in`` (length of θ).
+        channels: Output channels ``C`` (occupancy grids: 1 teleop, 2 collaboration).
+        hidden: Channels of the three hidden transposed convolutions.
+    """
+
+    def __init__(self, *, solution_dim: int, channels: int, hidden: Sequence[int] = (32, 16, 8)):
+        super().__init__()
+        if len(hidden) != 3:
+            raise ValueError("OccupancyNet needs exactly 3 hidden widths (1->4->8->16->32)")
+        self.solution_dim = int(solution_dim)
+        self.channels = int(channels)
+        h1, h2, h3 = (int(h) for h in hidden)
+        self.layers = nn.Sequential(
+            nn.ConvTranspose2d(self.solution_dim, h1, 4, 1, 0),
+            nn.BatchNorm2d(h1),
+            nn.ReLU(),
+            nn.ConvTranspose2d(h1, h2, 4, 2, 1),
+            nn.BatchNorm2d(h2),
+            nn.ReLU(),
+            nn.ConvTranspose2d(h2, h3, 4, 2, 1),
+            nn.BatchNorm2d(h3),
+            nn.ReLU(),
+            nn.ConvTranspose2d(h3, self.channels, 4, 2, 1),
+            nn.BatchNorm2d(self.channels),
+        )
+
+    @classmethod
+    def from_config(
+        cls, cfg: Mapping[str, Any] | None, *, solution_dim: int, channels: int
+    ) -> OccupancyNet:
+        """Builds the net from the ``architecture.occupancy`` config block."""
+        return cls(
+            solution_dim=solution_dim,
+            channels=channels,
+            hidden=list(_get(cfg, "hidden", [32, 16, 8])),
+        )
+
+    def logits(self, x: torch.Tensor) -> torch.Tensor:
+        """Pre-softmax grids ``(B, C, 32, 32)`` for solutions ``x`` of shape ``(B, d)``."""
+        return self.layers(x.reshape(-1, self.solution_dim, 1, 1))
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """Log-probabilities ``(B, C, 32, 32)``; ``exp`` sums to 1 over each channel's cells."""
+        z = self.logits(x)
+        b = z.shape[0]
+        z = F.log_softmax(z.reshape(b, self.channels, GRID_SIZE * GRID_SIZE), dim=2)
+        return z.reshape(b, self.channels, GRID_SIZE, GRID_SIZE)
+
+
+class PredictNet(nn.Module):
+    """Downstream predictor of ``[objective / N, m1, m2]`` (`search.md` §6.2).
+
+    Conv branch over the predicted LOG-occupancy: ``Conv(C->16)`` 32->16, ``Conv(16->32)`` 16->8,
+    ``Conv(32->64)`` 8->4 (k4, s2, p1) and ``Conv(64->128, k4, s1, p0)`` 4->1, each with
+    BatchNorm2d and LeakyReLU(0.01) -> 128 features. FC branch over θ: ``Linear -> BN -> ReLU``
+    blocks.
+
+    - ``fusion="late"`` (collaboration ``PredictNet``): θ -> 128 -> 256 -> 128, concat with the
+      conv features (256) -> ``Linear(256, 3)``.
+    - ``fusion="early"`` (teleoperation ``SAPredictNet``): θ -> 128, concat with the conv
+      features (256) -> 256 -> 128 -> ``Linear(128, 3)``.
+
+    Args:
+        solution_dim: Length of θ.
+        channels: Occupancy channels ``C``.
+        fusion: ``"early"`` or ``"late"`` (resolve ``"auto"`` with :func:`resolve_fusion`).
+        conv_channels: Output channels of the four convolutions (the last = conv features).
+        solution_hidden: Widths of the θ branch before the fusion.
+        fused_hidden: Widths after the concatenation, before the linear head.
+        leaky_slope: Negative slope of the LeakyReLUs.
+    """
+
+    def __init__(
+        self,
+        *,
+        solution_dim: int,
+        channels: int,
+        fusion: str,
+        conv_channels: Sequence[int] = (16, 32, 64, 128),
+        solution_hidden: Sequence[int] | None = None,
+        fused_hidden: Sequence[int] | None = None,
+        leaky_slope: float = 0.01,
+    ):
+        super().__init__()
+        fusion = resolve_fusion(fusion, channels)
+        preset = _PAPER_EARLY if fusion == "early" else _PAPER_LATE
+        solution_hidden = preset["solution_hidden"] if solution_hidden is None else solution_hidden
+        fused_hidden = preset["fused_hidden"] if fused_hidden is None else fused_hidden
+        if len(conv_channels) != 4:
+            raise ValueError("PredictNet needs exactly 4 conv widths (32->16->8->4->1)")
+        self.solution_dim = int(solution_dim)
+        self.channels = int(channels)
+        self.fusion = fusion
+
+        conv: list[nn.Module] = []
+        in_ch = self.channels
+        specs = [(4, 2, 1), (4, 2, 1), (4, 2, 1), (4, 1, 0)]
+        for out_ch, (k, s, p) in zip(conv_channels, specs):
+            conv += [
+                nn.Conv2d(in_ch, int(out_ch), k, s, p),
+                nn.BatchNorm2d(int(out_ch)),
+                nn.LeakyReLU(leaky_slope),
+            ]
+            in_ch = int(out_ch)
+        self.conv_layers = nn.Sequential(*conv)
+        self.conv_features = in_ch
+
+        self.solution_layers, sol_feats = _mlp(solution_hidden, self.solution_dim)
+        self.fused_layers, fused_feats = _mlp(fused_hidden, sol_feats + self.conv_features)
+        self.head = nn.Linear(fused_feats, NUM_OUTPUTS)
+
+    @classmethod
+    def from_config(
+        cls, cfg: Mapping[str, Any] | None, *, solution_dim: int, channels: int
+    ) -> PredictNet:
+        """Builds the net from the ``architecture.predictor`` config block.
+
+        The block holds ``fusion`` (auto | early | late), ``conv_channels``, ``leaky_slope`` and
+        one sub-block per fusion style (``early`` / ``late``) with ``solution_hidden`` and
+        ``fused_hidden``; the resolved style's sub-block is used.
+        """
+        fusion = resolve_fusion(str(_get(cfg, "fusion", "auto")), channels)
+        preset = _PAPER_EARLY if fusion == "early" else _PAPER_LATE
+        sub = _get(cfg, fusion, None)
+        return cls(
+            solution_dim=solution_dim,
+            channels=channels,
+            fusion=fusion,
+            conv_channels=list(_get(cfg, "conv_channels", [16, 32, 64, 128])),
+            solution_hidden=list(_get(sub, "solution_hidden", preset["solution_hidden"])),
+            fused_hidden=list(_get(sub, "fused_hidden", preset["fused_hidden"])),
+            leaky_slope=float(_get(cfg, "leaky_slope", 0.01)),
+        )
+
+    def forward(self, x: torch.Tensor, occupancy: torch.Tensor) -> torch.Tensor:
+        """Predicts ``(B, 3)`` from θ ``(B, d)`` and log-occupancy ``(B, C, 32, 32)``."""
+        b = x.shape[0]
+        grid = occupancy.reshape(b, self.channels, GRID_SIZE, GRID_SIZE)
+        conv = self.conv_layers(grid).reshape(b, self.conv_features)
+        feats = torch.cat([self.solution_layers(x), conv], dim=1)
+        return self.head(self.fused_layers(feats))
+
+
+class MLPNet(nn.Module):
+    """No-occupancy ablation: θ -> ``[objective / N, m1, m2]`` (`search.md` §6.2, unused variant).
+
+    The reference's ``occ_input=False`` network: θ -> 128 -> 256 -> 256 -> 256 -> 128
+    (``Linear -> BN -> ReLU``) -> ``Linear(128, 3)``.
+
+    Args:
+        solution_dim: Length of θ.
+        hidden: Hidden widths.
+    """
+
+    def __init__(self, *, solution_dim: int, hidden: Sequence[int] = (128, 256, 256, 256, 128)):
+        super().__init__()
+        self.solution_dim = int(solution_dim)
+        self.layers, feats = _mlp(hidden, self.solution_dim)
+        self.head = nn.Linear(feats, NUM_OUTPUTS)
+
+    @classmethod
+    def from_config(cls, cfg: Mapping[str, Any] | None, *, solution_dim: int) -> MLPNet:
+        """Builds the net from the ``architecture.mlp`` config block (``hidden``)."""
+        return cls(
+            solution_dim=solution_dim,
+            hidden=list(_get(cfg, "hidden", [128, 256, 256, 256, 128])),
+        )
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """Predicts ``(B, 3)`` from θ ``(B, d)``."""
+        return self.head(self.layers(x))
+
+
+# ---------------------------------------------------------------------------------------------
+# Inference fast path: BatchNorm folding, sub-pixel transposed convolutions, optional bf16.
+# ---------------------------------------------------------------------------------------------
+
+# For ConvTranspose2d(k=4, s=2, p=1), output row 2i+a reads input rows i+dy with kernel row
+# _SUBPIXEL_TAP[(a, dy)] (the other offsets of the 3x3 window contribute nothing).
+_SUBPIXEL_TAP = {(0, -1): 3, (0, 0): 1, (1, 0): 2, (1, 1): 0}
+
+
+def _bn_scale_shift(bn: nn.BatchNorm1d | nn.BatchNorm2d) -> tuple[torch.Tensor, torch.Tensor]:
+    """Eval-mode BatchNorm as ``y = scale * x + shift`` (running statistics)."""
+    scale = bn.weight / torch.sqrt(bn.running_var + bn.eps)
+    shift = bn.bias - bn.running_mean * scale
+    return scale, shift
+
+
+def fold_linear(linear: nn.Linear, bn: nn.BatchNorm1d | None) -> tuple[torch.Tensor, torch.Tensor]:
+    """Weight ``(out, in)`` and bias of ``bn(linear(x))`` as a single affine map."""
+    w, b = linear.weight.detach().clone(), linear.bias.detach().clone()
+    if bn is not None:
+        scale, shift = _bn_scale_shift(bn)
+        w, b = w * scale[:, None], b * scale + shift
+    return w.detach(), b.detach()
+
+
+def fold_conv(conv: nn.Conv2d, bn: nn.BatchNorm2d) -> tuple[torch.Tensor, torch.Tensor]:
+    """Weight ``(out, in, k, k)`` and bias of ``bn(conv(x))`` as one convolution."""
+    scale, shift = _bn_scale_shift(bn)
+    w = conv.weight * scale[:, None, None, None]
+    b = conv.bias * scale + shift
+    return w.detach(), b.detach()
+
+
+def fold_convT_subpixel(
+    convt: nn.ConvTranspose2d, bn: nn.BatchNorm2d
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """``bn(ConvT(k4, s2, p1)(x))`` as ``pixel_shuffle(conv3x3(x, W, b, padding=1), 2)``.
+
+    Output channel ``4 * o + 2 * a + b`` of the 3x3 convolution holds phase ``(a, b)`` of output
+    channel ``o``, which is the channel order :func:`torch.nn.functional.pixel_shuffle` expects.
+    This replaces oneDNN's slow transposed-convolution kernel by a dense convolution.
+    """
+    if convt.kernel_size != (4, 4) or convt.stride != (2, 2) or convt.padding != (1, 1):
+        raise ValueError("sub-pixel folding needs ConvTranspose2d(k=4, s=2, p=1)")
+    scale, shift = _bn_scale_shift(bn)
+    w = convt.weight.detach() * scale[None, :, None, None]  # (in, out, 4, 4)
+    c_in, c_out = w.shape[:2]
+    w3 = torch.zeros(c_out, 2, 2, c_in, 3, 3, dtype=w.dtype)
+    for (a, dy), kh in _SUBPIXEL_TAP.items():
+        for (b, dx), kw in _SUBPIXEL_TAP.items():
+            w3[:, a, b, :, dy + 1, dx + 1] = w[:, :, kh, kw].T
+    bias = (convt.bias.detach() * scale + shift).detach().repeat_interleave(4)
+    return w3.reshape(4 * c_out, c_in, 3, 3), bias
+
+
+class FastSurrogateNet(nn.Module):
+    """Inference-only copy of a surrogate network with BatchNorm folded in (eval semantics).
+
+    Built from trained eager networks by :meth:`from_eager`; rebuild it after every training
+    round. Same function as ``pred(x, occ(x))`` (or ``mlp(x)``) with both nets in eval mode,
+    up to floating point error:
+
+    - every ``Linear/Conv/ConvT -> BatchNorm`` pair becomes one affine layer;
+    - ``ConvT(k4, s1, p0)`` on a 1x1 image is a ``Linear(d, 16 * C1)``; the ``ConvT(k4, s2, p1)``
+      layers are sub-pixel 3x3 convolutions + ``pixel_shuffle`` (:func:`fold_convT_subpixel`);
+      the last downstream conv (4x4 -> 1x1) is a ``Linear``;
+    - the convolutions (occupancy net and conv branch) optionally run in ``bfloat16`` and/or
+      ``channels_last`` (oneDNN/AMX kernels); log-softmax and the fully connected layers always
+      run in float32.
+
+    Rows are independent (no batch statistics), so it is safe for batched Jacobians.
+
+    Args:
+        params: Folded tensors, see :meth:`from_eager`.
+        conv_dtype: dtype of the convolution stacks (``torch.float32`` or ``torch.bfloat16``).
+        channels_last: Run the convolutions in ``torch.channels_last`` memory format.
+    """
+
+    def __init__(
+        self,
+        *,
+        kind: str,
+        params: dict[str, Any],
+        conv_dtype: torch.dtype = torch.float32,
+        channels_last: bool = False,
+        leaky_slope: float = 0.01,
+    ):
+        super().__init__()
+        self.kind = kind
+        self.conv_dtype = conv_dtype
+        self.channels_last = bool(channels_last)
+        self.leaky_slope = float(leaky_slope)
+        self.channels = int(params.get("channels", 0))
+        self.fusion = params.get("fusion")
+        self._register_list("sol", params["sol"], torch.float32)
+        self._register_list("fused", params["fused"], torch.float32)
+        self._register_list("head", [params["head"]], torch.float32)
+        if kind == "occupancy":
+            self.h1 = int(params["h1"])
+            self._register_list("occ_in", [params["occ_in"]], torch.float32)
+            self._register_list("occ_up", params["occ_up"], conv_dtype, conv=True)
+            self._register_list("conv", params["conv"], conv_dtype, conv=True)
+            self._register_list("conv_out", [params["conv_out"]], torch.float32)
+
+    def _register_list(self, name: str, layers, dtype, conv: bool = False) -> None:
+        setattr(self, f"_n_{name}", len(layers))
+        for i, (w, b) in enumerate(layers):
+            w = w.to(dtype)
+            if conv and self.channels_last:
+                w = w.contiguous(memory_format=torch.channels_last)
+            self.register_buffer(f"{name}_w{i}", w.contiguous() if not conv else w)
+            self.register_buffer(f"{name}_b{i}", b.to(dtype).contiguous())
+
+    def _layers(self, name: str) -> list[tuple[torch.Tensor, torch.Tensor]]:
+        n = getattr(self, f"_n_{name}")
+        return [(getattr(self, f"{name}_w{i}"), getattr(self, f"{name}_b{i}")) for i in range(n)]
+
+    @classmethod
+    def from_eager(
+        cls,
+        *,
+        occ: OccupancyNet | None,
+        pred: PredictNet | MLPNet,
+        conv_dtype: torch.dtype = torch.float32,
+        channels_last: bool = False,
+    ) -> FastSurrogateNet:
+        """Folds eager networks (their current running statistics) into a fast net."""
+        with torch.no_grad():
+            if isinstance(pred, MLPNet):
+                params = {"sol": _fold_mlp(pred.layers), "fused": [], "head": fold_linear(pred.head, None)}
+                return cls(kind="mlp", params=params, conv_dtype=torch.float32)
+            if occ is None:
+                raise ValueError("PredictNet needs the occupancy net")
+            layers = list(occ.layers)
+            convt1, bn1 = layers[0], layers[1]
+            scale, shift = _bn_scale_shift(bn1)
+            w = convt1.weight.detach() * scale[None, :, None, None]  # (d, h1, 4, 4)
+            d, h1 = w.shape[:2]
+            occ_in = (
+                w.reshape(d, h1 * 16).T.contiguous(),
+                (convt1.bias * scale + shift).repeat_interleave(16),
+            )
+            occ_up = [
+                fold_convT_subpixel(layers[i], layers[i + 1]) for i in (3, 6, 9)
+            ]
+            conv_layers = list(pred.conv_layers)
+            convs = [fold_conv(conv_layers[i], conv_layers[i + 1]) for i in (0, 3, 6)]
+            wl, bl = fold_conv(conv_layers[9], conv_layers[10])
+            params = {
+                "channels": occ.channels,
+                "fusion": pred.fusion,
+                "h1": h1,
+                "occ_in": occ_in,
+                "occ_up": occ_up,
+                "conv": convs,
+                "conv_out": (wl.reshape(wl.shape[0], -1), bl),
+                "sol": _fold_mlp(pred.solution_layers),
+                "fused": _fold_mlp(pred.fused_layers),
+                "head": fold_linear(pred.head, None),
+            }
+            slope = conv_layers[2].negative_slope
+        return cls(
+            kind="occupancy",
+            params=params,
+            conv_dtype=conv_dtype,
+            channels_last=channels_last,
+            leaky_slope=slope,
+        )
+
+    # -------------------------------------------------------------------------------- forward
+
+    def occupancy(self, x: torch.Tensor) -> torch.Tensor:
+        """Log-occupancy ``(B, C, 32, 32)`` (float32) of the folded occupancy net."""
+        (w, b), = self._layers("occ_in")
+        h = F.relu(F.linear(x, w, b)).reshape(-1, self.h1, 4, 4).to(self.conv_dtype)
+        if self.channels_last:
+            h = h.contiguous(memory_format=torch.channels_last)
+        ups = self._layers("occ_up")
+        for i, (w, b) in enumerate(ups):
+            h = F.conv2d(h, w, b, padding=1)
+            if i < len(ups) - 1:
+                h = F.relu(h)
+            h = F.pixel_shuffle(h, 2)
+        z = h.float()
+        return z - torch.logsumexp(z, dim=(2, 3), keepdim=True)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """Predicts ``(B, 3)`` = ``[objective / N, m1, m2]`` for θ ``(B, d)`` (float32)."""
+        x = x.float()
+        h = x
+        for w, b in self._layers("sol"):
+            h = F.relu(F.linear(h, w, b))
+        if self.kind == "occupancy":
+            g = self.occupancy(x).to(self.conv_dtype)
+            if self.channels_last:
+                g = g.contiguous(memory_format=torch.channels_last)
+            for w, b in self._layers("conv"):
+                g = F.leaky_relu(F.conv2d(g, w, b, stride=2, padding=1), self.leaky_slope)
+            (w, b), = self._layers("conv_out")
+            g = g.float().reshape(g.shape[0], -1) if not self.channels_last else (
+                g.float().contiguous().reshape(g.shape[0], -1)
+            )
+            g = F.leaky_relu(F.linear(g, w, b), self.leaky_slope)
+            h = torch.cat([h, g], dim=1)
+        for w, b in self._layers("fused"):
+            h = F.relu(F.linear(h, w, b))
+        (w, b), = self._layers("head")
+        return F.linear(h, w, b)
+
+
+def _fold_mlp(seq: nn.Sequential) -> list[tuple[torch.Tensor, torch.Tensor]]:
+    """Folds ``Linear -> BN -> ReLU`` blocks of :func:`_mlp` into affine layers."""
+    mods = list(seq)
+    return [fold_linear(mods[i], mods[i + 1]) for i in range(0, len(mods), 3)]

@@ -1,0 +1,10 @@
+"""Experiment tracking behind a small interface with pluggable sinks.
+
+The algorithm code talks to a :class:`Tracker`; only :mod:`sasgen.tracking.mlflow_sink`
+imports mlflow (lazily).
+"""
+
+from sasgen.tracking.base import JsonlSink, MemorySink, Sink, Tracker
+from sasgen.tracking.progress import Progress
+
+__all__ = ["JsonlSink", "MemorySink", "Progress", "Sink", "Tracker"]

@@ -1,0 +1,173 @@
+"""Tests of the MIQP scenario repair (paper App. C, `domains.md` §4.2)."""
+
+from __future__ import annotations
+
+import pickle
+
+import numpy as np
+import pytest
+
+from sasgen.repair import (
+    DEFAULT_HALF_SIZE,
+    MIQPRepair,
+    Rect,
+    RegionSet,
+    check_configuration,
+    collab_regions,
+    repair_by_enumeration,
+)
+
+REGIONS = collab_regions()
+
+
+@pytest.fixture(scope="module")
+def repairer() -> MIQPRepair:
+    return MIQPRepair(regions=REGIONS)
+
+
+def _random_inputs(seed: int, n: int) -> list[np.ndarray]:
+    rng = np.random.default_rng(seed)
+    wide = [rng.uniform(-0.2, 0.9, size=(3, 2)) for _ in range(n)]
+    cma = [rng.normal(0.0, 1.0, size=(3, 2)) for _ in range(n // 2)]
+    near = [np.array([0.6, 0.05]) + rng.normal(0.0, 0.1, size=(3, 2)) for _ in range(n // 2)]
+    return wide + cma + near
+
+
+def test_collab_regions_match_spec() -> None:
+    r0, r1 = REGIONS
+    np.testing.assert_allclose(r0.as_array(), [0.52 + 1e-6, 0.68 - 1e-6, -0.08 + 1e-6, 0.18 - 1e-6])
+    np.testing.assert_allclose(
+        r1.as_array(), [0.138 + 1e-6, 0.298 - 1e-6, 0.496 + 1e-6, 0.756 - 1e-6]
+    )
+    nominal = collab_regions(eps=0.0)
+    assert nominal[0].xmin == pytest.approx(0.52) and nominal[1].ymax == pytest.approx(0.756)
+    assert REGIONS.region_of(np.array([[0.6, 0.05], [0.2, 0.6], [0.4, 0.3]])).tolist() == [0, 1, -1]
+
+
+@pytest.mark.parametrize("skip_valid", [True, False])
+def test_valid_goals_stay_in_place(skip_valid: bool) -> None:
+    rep = MIQPRepair(regions=REGIONS, skip_valid=skip_valid)
+    goals = np.array([[0.55, 0.0], [0.65, 0.1], [0.2, 0.6]])
+    res = rep.repair(goals)
+    assert res.ok and res.reason == ""
+    assert res.cost == pytest.approx(0.0, abs=1e-12)
+    np.testing.assert_allclose(res.positions, goals, atol=1e-9)
+    assert res.regions.tolist() == [0, 0, 1]
+    assert res.status == ("valid_input" if skip_valid else "optimal")
+
+
+def test_overlapping_goals_are_separated(repairer: MIQPRepair) -> None:
+    goals = np.array([[0.6, 0.05], [0.6, 0.05], [0.61, 0.06]])
+    res = repairer.repair(goals)
+    assert res.ok and res.status == "optimal"
+    valid, why = check_configuration(res.positions, regions=REGIONS)
+    assert valid, why
+    assert res.cost > 0.0
+    cheb = [np.max(np.abs(res.positions[i] - res.positions[j])) for i, j in [(0, 1), (0, 2), (1, 2)]]
+    assert min(cheb) >= 2 * DEFAULT_HALF_SIZE - 1e-9
+
+
+def test_out_of_region_goals_move_into_regions(repairer: MIQPRepair) -> None:
+    goals = np.array([[0.0, 0.0], [0.9, 0.9], [0.41, 0.34]])
+    res = repairer.repair(goals)
+    assert res.ok
+    valid, why = check_configuration(res.positions, regions=REGIONS)
+    assert valid, why
+    assert set(res.regions.tolist()) <= {0, 1}
+
+
+def test_matches_exhaustive_enumeration(repairer: MIQPRepair) -> None:
+    """SCIP's optimum equals the 512-assignment enumeration of `domains.md` §4.2."""
+    for goals in _random_inputs(seed=3, n=16):
+        res = repairer.repair(goals)
+        ref, ref_cost = repair_by_enumeration(goals, regions=REGIONS)
+        assert res.ok and ref is not None
+        assert res.cost == pytest.approx(ref_cost, abs=1e-9)
+        valid, why = check_configuration(res.positions, regions=REGIONS)
+        assert valid, why
+
+
+def test_cost_is_sum_of_squared_displacements(repairer: MIQPRepair) -> None:
+    for goals in _random_inputs(seed=4, n=6):
+        res = repairer.repair(goals)
+        assert res.cost == pytest.approx(float(np.sum((res.positions - goals) ** 2)), abs=1e-15)
+        assert res.solver_objective == pytest.approx(res.cost, abs=1e-5)
+
+
+def test_paper_formulation_has_the_same_optimum(repairer: MIQPRepair) -> None:
+    paper = MIQPRepair(regions=REGIONS, formulation="paper", reuse_models=False)
+    for goals in _random_inputs(seed=5, n=4):
+        assert paper.repair(goals).cost == pytest.approx(repairer.repair(goals).cost, abs=1e-9)
+
+
+def test_infeasible_region_too_small() -> None:
+    tiny = RegionSet.of([Rect(xmin=0.0, xmax=0.01, ymin=0.0, ymax=0.01), Rect(0.5, 0.7, 0.5, 0.7)])
+    rep = MIQPRepair(regions=tiny)
+    allowed = np.array([[True, False], [True, False]])  # both objects only in the tiny region
+    res = rep.repair(np.array([[0.0, 0.0], [0.01, 0.01]]), allowed=allowed)
+    assert not res.ok
+    assert res.status == "infeasible"
+    assert "infeasible" in res.reason
+    assert np.isnan(res.cost) and res.regions.tolist() == [-1, -1]
+    # With the second region allowed for one object the same input is repairable.
+    ok = rep.repair(np.array([[0.0, 0.0], [0.01, 0.01]]), allowed=np.array([[1, 0], [1, 1]]))
+    assert ok.ok and ok.regions.tolist() == [0, 1]
+
+
+def test_object_without_allowed_region_fails_cleanly(repairer: MIQPRepair) -> None:
+    res = repairer.repair(np.zeros((2, 2)), allowed=np.array([[True, True], [False, False]]))
+    assert not res.ok and "no allowed region" in res.reason
+    res = repairer.repair(np.array([[np.nan, 0.0]]))
+    assert not res.ok and res.status == "invalid_input"
+
+
+def test_region_outside_global_bounds_fails_cleanly() -> None:
+    rep = MIQPRepair(regions=RegionSet.of([Rect(2.0, 3.0, 2.0, 3.0)]))
+    res = rep.repair(np.array([[2.5, 2.5]]))
+    assert not res.ok and "bounds" in res.reason
+
+
+def test_per_object_mask_is_respected(repairer: MIQPRepair) -> None:
+    goals = np.array([[0.6, 0.05], [0.6, 0.05], [0.6, 0.05]])
+    allowed = np.array([[True, False], [False, True], [False, True]])
+    res = repairer.repair(goals, allowed=allowed)
+    assert res.ok and res.regions.tolist() == [0, 1, 1]
+    valid, why = check_configuration(res.positions, regions=REGIONS, allowed=allowed)
+    assert valid, why
+
+
+def test_deterministic_and_history_independent() -> None:
+    inputs = _random_inputs(seed=6, n=8)
+    a = MIQPRepair(regions=REGIONS)
+    first = [a.repair(g).positions for g in inputs]
+    again = [a.repair(g).positions for g in inputs]
+    b = MIQPRepair(regions=REGIONS, reuse_models=False)
+    reverse = [b.repair(g).positions for g in inputs[::-1]][::-1]
+    for x, y, z in zip(first, again, reverse):
+        np.testing.assert_array_equal(x, y)
+        np.testing.assert_array_equal(x, z)
+    # Symmetric optimum (identical raw points, the CMA x0): the tie is broken the same way.
+    zeros = [MIQPRepair(regions=REGIONS).repair(np.zeros((3, 2))).positions for _ in range(3)]
+    np.testing.assert_array_equal(zeros[0], zeros[1])
+    np.testing.assert_array_equal(zeros[0], zeros[2])
+
+
+def test_time_limit_without_solution_is_a_failure_not_an_exception() -> None:
+    rep = MIQPRepair(regions=REGIONS, time_limit_s=1e-9)
+    res = rep.repair(np.array([[0.0, 0.0], [0.0, 0.0], [0.0, 0.0]]))
+    # Either SCIP solved it before checking the clock or it reports a clean failure.
+    assert res.ok or (res.reason and res.status in {"timelimit", "infeasible", "error"}), res
+
+
+def test_picklable(repairer: MIQPRepair) -> None:
+    repairer.repair(np.zeros((3, 2)))
+    clone = pickle.loads(pickle.dumps(repairer))
+    np.testing.assert_array_equal(
+        clone.repair(np.zeros((3, 2))).positions, repairer.repair(np.zeros((3, 2))).positions
+    )
+
+
+def test_median_solve_time(repairer: MIQPRepair) -> None:
+    repairer.repair(np.zeros((3, 2)))  # one-time SCIP initialisation
+    times = [repairer.repair(g).solve_time_s for g in _random_inputs(seed=7, n=20)]
+    assert np.median(times) < 0.05  # target 20 ms; loose bound for loaded CI machines

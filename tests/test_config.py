@@ -1,0 +1,95 @@
+"""Every algo x domain composes; bad overrides fail at composition or validation, key named."""
+
+from __future__ import annotations
+
+import pytest
+from hydra.errors import ConfigCompositionException, MissingConfigException
+from omegaconf import OmegaConf
+
+from conftest import compose_config
+from sasgen.config import AlgoKind, ConfigError, DomainKind, validate
+
+ALGOS = ["random", "map_elites", "cma_mae", "sas", "dsas"]
+DOMAINS = ["teleop", "teleop_blend", "collab1", "collab2", "collab1_human"]
+
+
+@pytest.mark.parametrize("algo", ALGOS)
+@pytest.mark.parametrize("domain", DOMAINS)
+def test_every_algo_domain_composes_and_validates(algo, domain):
+    cfg = compose_config([f"algo={algo}", f"domain={domain}"])
+    validate(cfg)
+    assert cfg.algo.kind == AlgoKind(algo)
+    assert cfg.domain.name == domain
+    d = cfg.domain
+    assert len(d.x0) == d.solution_dim
+    assert len(d.search_archive.dims) == len(d.downsample_dims)
+    assert list(d.search_archive.dims[:2]) == list(d.final_archive.dims)
+    if d.kind == DomainKind.teleop:
+        assert d.teleop is not None and d.collab is None
+    else:
+        assert d.collab is not None and d.teleop is None
+
+
+def test_paper_settings():
+    """Spot-check the paper's hyperparameters (search.md §1-§2)."""
+    cfg = compose_config(["algo=cma_mae", "domain=teleop"])
+    assert cfg.budget == 10_000
+    assert (cfg.algo.num_emitters, cfg.algo.batch_size) == (8, 37)
+    assert (cfg.algo.ranker, cfg.algo.selection_rule, cfg.algo.restart_rule) == ("imp", "mu", "basic")
+    assert cfg.domain.sigma0 == 0.01
+    assert cfg.domain.search_archive.learning_rate == 0.1
+    assert cfg.domain.search_archive.threshold_min == 0.0
+    assert cfg.domain.final_archive.learning_rate is None
+    dsas = compose_config(["algo=dsas", "domain=collab1"])
+    assert dsas.algo.selection_rule == "filter" and dsas.algo.lr == 1.0
+    assert dsas.algo.grad_opt == "gradient_ascent" and dsas.algo.inner_itrs == 10_000
+    assert dsas.domain.sigma0 == 1.0 and list(dsas.domain.x0) == [0.0] * 9
+    assert list(dsas.domain.search_archive.dims) == [27, 65, 2, 2, 2]
+    assert compose_config(["domain=teleop_blend"]).domain.teleop.max_time == 20.0
+    human = compose_config(["domain=collab1_human"]).domain
+    assert human.solution_dim == 11 and human.collab.human_search
+
+
+@pytest.mark.parametrize(
+    "override",
+    ["seed=abc", "budget=1.5", "domain.sigma0=big", "domain.collab.measures=foo",
+     "sed=1", "device=[1]"],
+)
+def test_bad_override_fails_at_composition(override):
+    extra = ["domain=collab1"] if "collab" in override else []
+    with pytest.raises(ConfigCompositionException):
+        compose_config(extra + [override])
+
+
+def test_unknown_group_option_fails():
+    with pytest.raises(MissingConfigException, match="algo/foo"):
+        compose_config(["algo=foo"])
+    with pytest.raises(MissingConfigException, match="domain/moon"):
+        compose_config(["domain=moon"])
+
+
+@pytest.mark.parametrize(
+    "override, key",
+    [
+        ("budget=-5", "budget"),
+        ("budget=0", "budget"),
+        ("algo.batch_size=0", "algo.batch_size"),
+        ("device=tpu", "device"),
+        ("domain.final_archive.dims=[25]", "domain.final_archive.ranges"),
+        ("domain.downsample_dims=[50,20]", "domain.downsample_dims[0]"),
+        ("domain.search_archive.learning_rate=null", "domain.search_archive.learning_rate"),
+        ("eval.kind=ray", "eval.kind"),
+        ("algo.selection_rule=best", "algo.selection_rule"),
+        ("domain.x0=[0.6]", "domain.x0"),
+    ],
+)
+def test_validation_names_the_key(override, key):
+    cfg = compose_config([override])
+    with pytest.raises(ConfigError, match=key.replace("[", r"\[").replace("]", r"\]")):
+        validate(cfg)
+
+
+def test_config_roundtrips_to_yaml():
+    cfg = compose_config(["algo=dsas", "domain=collab2"])
+    text = OmegaConf.to_yaml(cfg, resolve=True)
+    assert "path_overlap" in text and "dsas" in text
