@@ -24,9 +24,15 @@ tracking:
   experiment: sasgen
 
 hydra:
+  callbacks:
+    mlflow_sweep:
+      _target_: sasgen.tracking.hydra_callback.MlflowSweepCallback
   job:
     name: sasgen
     chdir: false
+    config:
+      override_dirname:
+        exclude_keys: [resume]
   run:
     dir: outputs/${now:%Y-%m-%d}/${now:%H-%M-%S}_${hydra.runtime.choices.algo}_${hydra.runtime.choices.domain}_s${seed}
   sweep:

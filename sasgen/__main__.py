@@ -20,7 +20,11 @@ def main(cfg: DictConfig) -> float:
     """Runs one experiment and returns its final QD-score (for Hydra sweepers)."""
     from sasgen.run import run
 
-    result = run(cfg, output_dir=HydraConfig.get().runtime.output_dir)
+    hc = HydraConfig.get()
+    overrides = " ".join(hc.overrides.task)
+    result = run(cfg, output_dir=hc.runtime.output_dir,
+                 tags={"hydra_overrides": overrides, "hydra_job": str(hc.job.num)
+                       if hc.mode is not None and hc.mode.name == "MULTIRUN" else "single"})
     return float(result.metrics.get("archive/qd_score", 0.0))
 
 

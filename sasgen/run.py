@@ -123,7 +123,11 @@ def _write_artifacts(algo: SearchAlgorithm, cfg: DictConfig, output_dir: Path) -
 
 
 def run(
-    cfg: DictConfig, *, output_dir: str | os.PathLike, extra_sinks: list[Sink] | None = None
+    cfg: DictConfig,
+    *,
+    output_dir: str | os.PathLike,
+    extra_sinks: list[Sink] | None = None,
+    tags: dict[str, str] | None = None,
 ) -> RunResult:
     """Runs (or resumes) one experiment.
 
@@ -131,6 +135,7 @@ def run(
         cfg: The composed config (``Config`` schema).
         output_dir: Where this run writes everything (Hydra's runtime output dir).
         extra_sinks: Additional tracker sinks (tests use :class:`MemorySink`).
+        tags: Extra run tags (``python -m sasgen`` adds the Hydra overrides).
     """
     validate(cfg)
     fingerprint = config_fingerprint(cfg)
@@ -152,7 +157,7 @@ def run(
     if run_id is None:
         params = flatten(OmegaConf.to_container(cfg, resolve=True, enum_to_str=True))
         tracker.log_params(params)
-        tracker.set_tags({"output_dir": str(output_dir), "status": "running"})
+        tracker.set_tags({"output_dir": str(output_dir), "status": "running", **(tags or {})})
         if not algo.itr:
             tracker.log_metrics(algo.metrics(), step=0)
     else:

@@ -31,6 +31,11 @@ __all__ = [
     "PredictNet",
     "MLPNet",
     "resolve_fusion",
+    "FastSurrogateNet",
+    "fold_linear",
+    "fold_conv",
+    "fold_convT_subpixel",
+    "fold_conv_phase",
 ]
 
 GRID_SIZE = 32
@@ -316,27 +321,54 @@ def fold_convT_subpixel(
     return w3.reshape(4 * c_out, c_in, 3, 3), bias
 
 
-class FastSurrogateNet(nn.Module):
-    """Inference-only copy of a surrogate network with BatchNorm folded in (eval semantics).
+# For Conv2d(k=4, s=2, p=1) on a grid stored as 2x2 phases (pixel_shuffle channel order), fine
+# kernel row kh reads phase a at coarse offset dy: _PHASE_TAP[(a, dy)] = kh.
+_PHASE_TAP = {(1, -1): 0, (0, 0): 1, (1, 0): 2, (0, 1): 3}
 
-    Built from trained eager networks by :meth:`from_eager`; rebuild it after every training
-    round. Same function as ``pred(x, occ(x))`` (or ``mlp(x)``) with both nets in eval mode,
-    up to floating point error:
+
+def fold_conv_phase(conv: nn.Conv2d, bn: nn.BatchNorm2d) -> tuple[torch.Tensor, torch.Tensor]:
+    """``bn(Conv(k4, s2, p1)(pixel_shuffle(p, 2)))`` as ``conv3x3(p, W, b, padding=1)``.
+
+    Lets the downstream conv branch read the occupancy net's last layer in its sub-pixel
+    (phase) layout, so that the 32x32 grids are never shuffled. Exact, zero padding included.
+    """
+    if conv.kernel_size != (4, 4) or conv.stride != (2, 2) or conv.padding != (1, 1):
+        raise ValueError("phase folding needs Conv2d(k=4, s=2, p=1)")
+    w, bias = fold_conv(conv, bn)  # (out, in, 4, 4)
+    c_out, c_in = w.shape[:2]
+    w3 = torch.zeros(c_out, c_in, 2, 2, 3, 3, dtype=w.dtype)
+    for (a, dy), kh in _PHASE_TAP.items():
+        for (b, dx), kw in _PHASE_TAP.items():
+            w3[:, :, a, b, dy + 1, dx + 1] = w[:, :, kh, kw]
+    return w3.reshape(c_out, 4 * c_in, 3, 3), bias
+
+
+class FastSurrogateNet(nn.Module):
+    """Inference-only, BatchNorm-folded copy of a surrogate network (eval-mode semantics).
+
+    Built from trained eager networks by :meth:`from_eager`; it is a snapshot, so rebuild it after
+    every training round. It computes the same function as ``pred(x, occ(x))`` (or ``mlp(x)``)
+    with both nets in eval mode, up to floating point error:
 
     - every ``Linear/Conv/ConvT -> BatchNorm`` pair becomes one affine layer;
-    - ``ConvT(k4, s1, p0)`` on a 1x1 image is a ``Linear(d, 16 * C1)``; the ``ConvT(k4, s2, p1)``
-      layers are sub-pixel 3x3 convolutions + ``pixel_shuffle`` (:func:`fold_convT_subpixel`);
-      the last downstream conv (4x4 -> 1x1) is a ``Linear``;
-    - the convolutions (occupancy net and conv branch) optionally run in ``bfloat16`` and/or
-      ``channels_last`` (oneDNN/AMX kernels); log-softmax and the fully connected layers always
-      run in float32.
+    - ``ConvT(k4, s1, p0)`` on the 1x1 input image is a ``Linear(d, 16 * C1)``;
+    - the ``ConvT(k4, s2, p1)`` layers are sub-pixel 3x3 convolutions (+ ``pixel_shuffle``,
+      :func:`fold_convT_subpixel`); oneDNN's transposed convolution is several times slower;
+    - the last occupancy layer stays in its 2x2-phase layout: the log-softmax does not care
+      about the cell order and the first downstream convolution is re-indexed to read phases
+      (:func:`fold_conv_phase`), so the 32x32 grids are never shuffled;
+    - the last downstream convolution (4x4 -> 1x1) is a ``Linear``;
+    - the convolution stacks optionally run in ``bfloat16`` and/or ``channels_last`` (oneDNN /
+      AMX kernels); the log-softmax and all fully connected layers always run in float32.
 
-    Rows are independent (no batch statistics), so it is safe for batched Jacobians.
+    Rows are independent (no batch statistics), so batched Jacobians are exact per row.
 
     Args:
-        params: Folded tensors, see :meth:`from_eager`.
-        conv_dtype: dtype of the convolution stacks (``torch.float32`` or ``torch.bfloat16``).
+        kind: ``"occupancy"`` or ``"mlp"``.
+        params: Folded ``(weight, bias)`` tensors, see :meth:`from_eager`.
+        conv_dtype: dtype of the convolutions (``torch.float32`` or ``torch.bfloat16``).
         channels_last: Run the convolutions in ``torch.channels_last`` memory format.
+        leaky_slope: Negative slope of the conv branch's LeakyReLUs.
     """
 
     def __init__(
@@ -349,34 +381,41 @@ class FastSurrogateNet(nn.Module):
         leaky_slope: float = 0.01,
     ):
         super().__init__()
+        if kind not in ("occupancy", "mlp"):
+            raise ValueError(f"unknown kind {kind!r}")
         self.kind = kind
-        self.conv_dtype = conv_dtype
-        self.channels_last = bool(channels_last)
+        self.conv_dtype = conv_dtype if kind == "occupancy" else torch.float32
+        self.channels_last = bool(channels_last) and kind == "occupancy"
         self.leaky_slope = float(leaky_slope)
-        self.channels = int(params.get("channels", 0))
-        self.fusion = params.get("fusion")
-        self._register_list("sol", params["sol"], torch.float32)
-        self._register_list("fused", params["fused"], torch.float32)
-        self._register_list("head", [params["head"]], torch.float32)
+        self._counts: dict[str, int] = {}
+        self._register("sol", params["sol"], conv=False)
+        self._register("fused", params["fused"], conv=False)
+        self._register("head", [params["head"]], conv=False)
         if kind == "occupancy":
+            self.channels = int(params["channels"])
             self.h1 = int(params["h1"])
-            self._register_list("occ_in", [params["occ_in"]], torch.float32)
-            self._register_list("occ_up", params["occ_up"], conv_dtype, conv=True)
-            self._register_list("conv", params["conv"], conv_dtype, conv=True)
-            self._register_list("conv_out", [params["conv_out"]], torch.float32)
+            self._register("occ_in", [params["occ_in"]], conv=False)
+            self._register("occ_up", params["occ_up"], conv=True)
+            self._register("occ_last", [params["occ_last"]], conv=True)
+            self._register("conv_first", [params["conv_first"]], conv=True)
+            self._register("conv", params["conv"], conv=True)
+            self._register("conv_out", [params["conv_out"]], conv=False)
 
-    def _register_list(self, name: str, layers, dtype, conv: bool = False) -> None:
-        setattr(self, f"_n_{name}", len(layers))
+    def _register(self, name: str, layers: Sequence[tuple[torch.Tensor, torch.Tensor]], *, conv: bool):
+        self._counts[name] = len(layers)
+        dtype = self.conv_dtype if conv else torch.float32
         for i, (w, b) in enumerate(layers):
-            w = w.to(dtype)
+            w = w.detach().to(dtype).contiguous()
             if conv and self.channels_last:
                 w = w.contiguous(memory_format=torch.channels_last)
-            self.register_buffer(f"{name}_w{i}", w.contiguous() if not conv else w)
-            self.register_buffer(f"{name}_b{i}", b.to(dtype).contiguous())
+            self.register_buffer(f"{name}_w{i}", w)
+            self.register_buffer(f"{name}_b{i}", b.detach().to(dtype).contiguous())
 
     def _layers(self, name: str) -> list[tuple[torch.Tensor, torch.Tensor]]:
-        n = getattr(self, f"_n_{name}")
-        return [(getattr(self, f"{name}_w{i}"), getattr(self, f"{name}_b{i}")) for i in range(n)]
+        return [
+            (getattr(self, f"{name}_w{i}"), getattr(self, f"{name}_b{i}"))
+            for i in range(self._counts[name])
+        ]
 
     @classmethod
     def from_eager(
@@ -387,65 +426,72 @@ class FastSurrogateNet(nn.Module):
         conv_dtype: torch.dtype = torch.float32,
         channels_last: bool = False,
     ) -> FastSurrogateNet:
-        """Folds eager networks (their current running statistics) into a fast net."""
+        """Folds eager networks (with their current running statistics) into a fast net."""
         with torch.no_grad():
             if isinstance(pred, MLPNet):
-                params = {"sol": _fold_mlp(pred.layers), "fused": [], "head": fold_linear(pred.head, None)}
-                return cls(kind="mlp", params=params, conv_dtype=torch.float32)
+                params = {
+                    "sol": _fold_mlp(pred.layers),
+                    "fused": [],
+                    "head": fold_linear(pred.head, None),
+                }
+                return cls(kind="mlp", params=params)
             if occ is None:
-                raise ValueError("PredictNet needs the occupancy net")
-            layers = list(occ.layers)
-            convt1, bn1 = layers[0], layers[1]
-            scale, shift = _bn_scale_shift(bn1)
-            w = convt1.weight.detach() * scale[None, :, None, None]  # (d, h1, 4, 4)
+                raise ValueError("PredictNet needs its OccupancyNet")
+            o = list(occ.layers)
+            scale, shift = _bn_scale_shift(o[1])
+            w = o[0].weight.detach() * scale[None, :, None, None]  # (d, h1, 4, 4)
             d, h1 = w.shape[:2]
             occ_in = (
                 w.reshape(d, h1 * 16).T.contiguous(),
-                (convt1.bias * scale + shift).repeat_interleave(16),
+                (o[0].bias * scale + shift).repeat_interleave(16),
             )
-            occ_up = [
-                fold_convT_subpixel(layers[i], layers[i + 1]) for i in (3, 6, 9)
-            ]
-            conv_layers = list(pred.conv_layers)
-            convs = [fold_conv(conv_layers[i], conv_layers[i + 1]) for i in (0, 3, 6)]
-            wl, bl = fold_conv(conv_layers[9], conv_layers[10])
+            c = list(pred.conv_layers)
+            w_out, b_out = fold_conv(c[9], c[10])
             params = {
                 "channels": occ.channels,
-                "fusion": pred.fusion,
                 "h1": h1,
                 "occ_in": occ_in,
-                "occ_up": occ_up,
-                "conv": convs,
-                "conv_out": (wl.reshape(wl.shape[0], -1), bl),
+                "occ_up": [fold_convT_subpixel(o[3], o[4]), fold_convT_subpixel(o[6], o[7])],
+                "occ_last": fold_convT_subpixel(o[9], o[10]),
+                "conv_first": fold_conv_phase(c[0], c[1]),
+                "conv": [fold_conv(c[3], c[4]), fold_conv(c[6], c[7])],
+                "conv_out": (w_out.reshape(w_out.shape[0], -1), b_out),
                 "sol": _fold_mlp(pred.solution_layers),
                 "fused": _fold_mlp(pred.fused_layers),
                 "head": fold_linear(pred.head, None),
             }
-            slope = conv_layers[2].negative_slope
         return cls(
             kind="occupancy",
             params=params,
             conv_dtype=conv_dtype,
             channels_last=channels_last,
-            leaky_slope=slope,
+            leaky_slope=c[2].negative_slope,
         )
 
     # -------------------------------------------------------------------------------- forward
 
-    def occupancy(self, x: torch.Tensor) -> torch.Tensor:
-        """Log-occupancy ``(B, C, 32, 32)`` (float32) of the folded occupancy net."""
-        (w, b), = self._layers("occ_in")
+    def _phase_log_occupancy(self, x: torch.Tensor) -> torch.Tensor:
+        """Log-occupancy in phase layout ``(B, 4C, 16, 16)``, float32, NCHW-contiguous.
+
+        Channel ``4c + 2a + b`` at ``(i, j)`` is cell ``(2i + a, 2j + b)`` of channel ``c``.
+        """
+        ((w, b),) = self._layers("occ_in")
         h = F.relu(F.linear(x, w, b)).reshape(-1, self.h1, 4, 4).to(self.conv_dtype)
         if self.channels_last:
             h = h.contiguous(memory_format=torch.channels_last)
-        ups = self._layers("occ_up")
-        for i, (w, b) in enumerate(ups):
-            h = F.conv2d(h, w, b, padding=1)
-            if i < len(ups) - 1:
-                h = F.relu(h)
-            h = F.pixel_shuffle(h, 2)
-        z = h.float()
-        return z - torch.logsumexp(z, dim=(2, 3), keepdim=True)
+        for w, b in self._layers("occ_up"):
+            h = F.pixel_shuffle(F.relu(F.conv2d(h, w, b, padding=1)), 2)
+        ((w, b),) = self._layers("occ_last")
+        z = F.conv2d(h, w, b, padding=1).float().contiguous()
+        bsz = z.shape[0]
+        cells = z.view(bsz, self.channels, 4 * z.shape[2] * z.shape[3])
+        return torch.log_softmax(cells, dim=2).view_as(z)
+
+    def occupancy(self, x: torch.Tensor) -> torch.Tensor:
+        """Log-occupancy grids ``(B, C, 32, 32)`` (float32), like :meth:`OccupancyNet.forward`."""
+        if self.kind != "occupancy":
+            raise ValueError("the mlp surrogate has no occupancy stage")
+        return F.pixel_shuffle(self._phase_log_occupancy(x.float()), 2).contiguous()
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         """Predicts ``(B, 3)`` = ``[objective / N, m1, m2]`` for θ ``(B, d)`` (float32)."""
@@ -454,20 +500,20 @@ class FastSurrogateNet(nn.Module):
         for w, b in self._layers("sol"):
             h = F.relu(F.linear(h, w, b))
         if self.kind == "occupancy":
-            g = self.occupancy(x).to(self.conv_dtype)
+            g = self._phase_log_occupancy(x).to(self.conv_dtype)
             if self.channels_last:
                 g = g.contiguous(memory_format=torch.channels_last)
+            ((w, b),) = self._layers("conv_first")
+            g = F.leaky_relu(F.conv2d(g, w, b, padding=1), self.leaky_slope)
             for w, b in self._layers("conv"):
                 g = F.leaky_relu(F.conv2d(g, w, b, stride=2, padding=1), self.leaky_slope)
-            (w, b), = self._layers("conv_out")
-            g = g.float().reshape(g.shape[0], -1) if not self.channels_last else (
-                g.float().contiguous().reshape(g.shape[0], -1)
-            )
+            ((w, b),) = self._layers("conv_out")
+            g = g.float().contiguous().reshape(g.shape[0], -1)
             g = F.leaky_relu(F.linear(g, w, b), self.leaky_slope)
             h = torch.cat([h, g], dim=1)
         for w, b in self._layers("fused"):
             h = F.relu(F.linear(h, w, b))
-        (w, b), = self._layers("head")
+        ((w, b),) = self._layers("head")
         return F.linear(h, w, b)
 
 

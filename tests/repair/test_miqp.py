@@ -147,9 +147,12 @@ def test_deterministic_and_history_independent() -> None:
         np.testing.assert_array_equal(x, y)
         np.testing.assert_array_equal(x, z)
     # Symmetric optimum (identical raw points, the CMA x0): the tie is broken the same way.
-    zeros = [MIQPRepair(regions=REGIONS).repair(np.zeros((3, 2))).positions for _ in range(3)]
-    np.testing.assert_array_equal(zeros[0], zeros[1])
-    np.testing.assert_array_equal(zeros[0], zeros[2])
+    # The cached model (``a``, after many solves) must break it like a fresh one.
+    tied = [np.zeros((3, 2)), np.full((3, 2), 0.4), np.tile([0.6, 0.05], (3, 1))]
+    for g in tied:
+        fresh = MIQPRepair(regions=REGIONS).repair(g).positions
+        np.testing.assert_array_equal(a.repair(g).positions, fresh)
+        np.testing.assert_array_equal(a.repair(g).positions, fresh)
 
 
 def test_time_limit_without_solution_is_a_failure_not_an_exception() -> None:

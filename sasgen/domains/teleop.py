@@ -1,0 +1,309 @@
+"""Shared control teleoperation domain (paper Sec. 5.1, App. D.1; `domains.md` §3).
+
+A simulated joystick user drives the MICO end effector towards goal 0 along 7 waypoints (start,
+5 disturbed interior points, goal) while the robot assists with shared autonomy via hindsight
+optimisation (or, in the App. G.1 variant, policy blending), believing the user may want goal 0
+or goal 1. The scenario θ (9-D) holds both goal positions and the 5 waypoint disturbances; the
+objective is the time to reach the user's goal (10 s / 20 s when it never does).
+
+Everything is deterministic given θ (`domains.md` §6): the ``seed`` argument is ignored.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from sasgen.config import TeleopConfig, TeleopMethod
+from sasgen.domains import assistance as A
+from sasgen.domains.base import ArchiveSpec, Domain, ScenarioResult
+from sasgen.domains.occupancy import occupancy_grid
+from sasgen.domains.robot.kinematics import DT, Q0, MicoArm
+
+__all__ = [
+    "OCCUPANCY_HI",
+    "OCCUPANCY_LO",
+    "SOLUTION_LOWER",
+    "SOLUTION_UPPER",
+    "TeleopDomain",
+    "clip_solution",
+    "regularization_cost",
+]
+
+#: Clip box of θ (`domains.md` §3.1): two goals in region 0, five y-disturbances.
+GOAL_X = (0.52, 0.68)
+GOAL_Y = (-0.08, 0.18)
+DISTURBANCE = (-0.05, 0.05)
+SOLUTION_LOWER = np.array([GOAL_X[0], GOAL_Y[0]] * 2 + [DISTURBANCE[0]] * 5)
+SOLUTION_UPPER = np.array([GOAL_X[1], GOAL_Y[1]] * 2 + [DISTURBANCE[1]] * 5)
+#: Index groups whose violations are summed, then squared (`domains.md` §3.1).
+_REG_GROUPS = ((0, 2), (1, 3), (4, 5, 6, 7, 8))
+
+#: Occupancy bounding box of the robot EE (`domains.md` §3.6).
+OCCUPANCY_LO = (0.4, -0.1)
+OCCUPANCY_HI = (0.7, 0.2)
+
+#: Waypoint-advance threshold on the user command norm (`domains.md` §3.2).
+_WAYPOINT_MIN_COMMAND = 0.005
+
+
+def clip_solution(solution: np.ndarray) -> np.ndarray:
+    """Element-wise clip of θ to the nominal box (``clip_one_ws``, `domains.md` §3.1)."""
+    return np.clip(solution, SOLUTION_LOWER, SOLUTION_UPPER)
+
+
+def regularization_cost(solution: np.ndarray) -> float:
+    """Clip cost ``(Σ v(x_i))² + (Σ v(y_i))² + (Σ v(d_k))²`` (`domains.md` §3.1).
+
+    ``v(z) = max(0, lo − z, z − hi)``: violations are summed per group, then squared.
+    """
+    solution = np.asarray(solution, dtype=np.float64)
+    viol = np.maximum(0.0, np.maximum(SOLUTION_LOWER - solution, solution - SOLUTION_UPPER))
+    return float(sum(viol[list(g)].sum() ** 2 for g in _REG_GROUPS))
+
+
+def _archive_spec(cfg: Any) -> ArchiveSpec:
+    lr = cfg.learning_rate
+    tmin = cfg.threshold_min
+    return ArchiveSpec(
+        dims=tuple(int(d) for d in cfg.dims),
+        ranges=tuple((float(lo), float(hi)) for lo, hi in cfg.ranges),
+        learning_rate=None if lr is None else float(lr),
+        threshold_min=-math.inf if tmin is None else float(tmin),
+    )
+
+
+class TeleopDomain(Domain):
+    """Shared control teleoperation (`domains.md` §3).
+
+    Solution layout θ = ``[x_0, y_0, x_1, y_1, d_1, …, d_5]``: goal 0 (the user's goal), goal 1
+    (the distractor), the y-offsets of the 5 interior waypoints. Measures: goal distance
+    ``‖g_0 − g_1‖`` and waypoint variation ``‖d‖₂`` (§3.5). One occupancy channel (robot EE).
+
+    Attributes:
+        method: ``shared_autonomy`` (hindsight optimisation) or ``blend`` (App. G.1).
+        max_time: Episode cap in seconds (10, or 20 for blending).
+        reg_coeff: Weight of the clip cost in the search objective.
+        waypoint_start: ``(x, y)`` of the first user waypoint.
+        num_waypoints: Interior (disturbed) waypoints.
+        arm: The kinematic MICO arm (its PyBullet client is process-local).
+    """
+
+    def __init__(self, *, cfg: Any) -> None:
+        """Builds the domain from a :class:`~sasgen.config.DomainConfig` node (§3).
+
+        Args:
+            cfg: DomainConfig (DictConfig, dataclass or dict); ``cfg.teleop`` holds the
+                :class:`~sasgen.config.TeleopConfig` (defaults when null).
+        """
+        from sasgen.domains import as_domain_config
+
+        cfg = as_domain_config(cfg)
+        tcfg = cfg.teleop if cfg.teleop is not None else TeleopConfig()
+        self.name = str(cfg.name)
+        self.solution_dim = int(cfg.solution_dim)
+        if self.solution_dim != 9:
+            raise ValueError(f"teleop solutions are 9-D, config says {self.solution_dim}")
+        self.x0 = np.asarray(cfg.x0, dtype=np.float64)
+        self.sigma0 = float(cfg.sigma0)
+        self.objective_norm = float(cfg.objective_norm)
+        lo, hi = cfg.objective_range
+        self.objective_range = (float(lo), float(hi))
+        self.final_archive = _archive_spec(cfg.final_archive)
+        self.search_archive = _archive_spec(cfg.search_archive)
+        self.downsample_dims = tuple(int(d) for d in cfg.downsample_dims)
+        self.occupancy_channels = int(cfg.occupancy_channels)
+        self.measure_names = ("goal_distance", "variation")
+        self.reg_coeff = float(cfg.reg_coeff)
+        self.method = TeleopMethod(tcfg.method)
+        self.max_time = float(tcfg.max_time)
+        start = list(tcfg.waypoint_start)
+        self.waypoint_start = (float(start[0]), float(start[1]))
+        self.num_waypoints = int(tcfg.num_waypoints)
+        if self.num_waypoints != 5:
+            raise ValueError("teleop θ holds exactly 5 waypoint disturbances")
+        self.arm = MicoArm()
+
+    # ------------------------------------------------------------------ scenario
+
+    def waypoints(self, clipped: np.ndarray) -> np.ndarray:
+        """User waypoints ``(num_waypoints + 2, 3)`` of a clipped θ (`domains.md` §3.2).
+
+        ``W = linspace(s, G, 7)`` from the start ``s`` to goal 0 ``G = (x_0, y_0, 0.96)``;
+        ``W_k.y += d_k`` for the interior points. The z column is irrelevant (the user command
+        has no z); it is interpolated towards the goal height.
+        """
+        start = np.array([self.waypoint_start[0], self.waypoint_start[1], A.GOAL_Z])
+        goal = np.array([clipped[0], clipped[1], A.GOAL_Z])
+        w = np.linspace(start, goal, self.num_waypoints + 2)
+        w[1 : self.num_waypoints + 1, 1] += clipped[4 : 4 + self.num_waypoints]
+        return w
+
+    def simulate(self, solution: np.ndarray, *, seed: int, record: bool = False) -> ScenarioResult:
+        """Clips θ, runs the episode and reports time, measures and occupancy (§3.1-§3.6).
+
+        Args:
+            solution: Raw θ, shape ``(9,)``.
+            seed: Ignored (the domain is deterministic).
+            record: Also return per-tick trajectories.
+
+        Raises:
+            ValueError: On a wrong-shape solution.
+        """
+        del seed
+        theta = np.asarray(solution, dtype=np.float64)
+        if theta.shape != (self.solution_dim,):
+            raise ValueError(
+                f"{self.name}: solution must have shape ({self.solution_dim},), got {theta.shape}"
+            )
+        clipped = clip_solution(theta)
+        reg = regularization_cost(theta)
+        goals = (A.make_goal(clipped[0], clipped[1]), A.make_goal(clipped[2], clipped[3]))
+        waypoints = self.waypoints(clipped)
+        episode = self._run_episode(goals, waypoints, record=record)
+        time = episode["time"]
+        distance = math.hypot(clipped[0] - clipped[2], clipped[1] - clipped[3])
+        variation = float(np.sqrt(np.sum(clipped[4:9] ** 2)))
+        measures = np.array([distance, variation])
+        occupancy = occupancy_grid(episode["xy"], OCCUPANCY_LO, OCCUPANCY_HI)[None]
+        trajectories = None
+        if record:
+            trajectories = {
+                "t": episode["t"],
+                "robot_ee": episode["robot_ee"],
+                "robot_quat": episode["robot_quat"],
+                "robot_q": episode["robot_q"],
+                "belief": episode["belief"],
+                "goals": np.array([g.position for g in goals]),
+                "waypoints": waypoints,
+            }
+        return ScenarioResult(
+            ok=True,
+            objective=time,
+            search_objective=time - self.reg_coeff * reg,
+            measures=measures,
+            search_measures=measures.copy(),
+            reg_cost=reg,
+            occupancy=occupancy,
+            scenario=clipped,
+            info={
+                "ticks": episode["ticks"],
+                "reached_goal": episode["reached"],
+                "final_waypoint": episode["waypoint"],
+                "final_belief_goal0": episode["belief0"],
+                "bounded_solves": episode["bounded"],
+            },
+            trajectories=trajectories,
+        )
+
+    def _run_episode(
+        self, goals: tuple[A.Goal, A.Goal], waypoints: np.ndarray, *, record: bool
+    ) -> dict[str, Any]:
+        """The tick loop of `domains.md` §3.4 (``old_execute_policy``).
+
+        Per tick ``itr`` (t = itr·dt): (1) stop at max_time; (2) FK, record the start-of-tick
+        EE; (3) user command towards the current waypoint and waypoint advance; (4) belief
+        update; (5) assisted / blended twist, executed on the arm; (6) goal check on the
+        start-of-tick pose: reaching goal 0 ends the episode.
+        """
+        arm = self.arm
+        arm.set_q(Q0)
+        predictor = A.GoalPredictor(n_goals=len(goals))
+        blend = self.method is TeleopMethod.blend
+        max_time = self.max_time
+        quat_thr = A.QUAT_THRESHOLD_TELEOP
+        wx = waypoints[:, 0].tolist()
+        wy = waypoints[:, 1].tolist()
+        last = len(wx) - 1
+        user_goal = goals[0]
+        k = 0
+        human_goal_reached = False
+        time = max_time
+        reached = False
+        bounded = 0
+        xy: list[tuple[float, float]] = []
+        rec: dict[str, list[Any]] = {"t": [], "ee": [], "quat": [], "q": [], "belief": []}
+        itr = 0
+        while True:
+            itr += 1
+            # (1) Termination by time: exactly max_time/dt ticks can execute.
+            if itr * DT > max_time:
+                time = max_time
+                itr -= 1
+                break
+            # (2) Start-of-tick EE pose.
+            p, quat = arm.ee_pose()
+            xy.append((p[0], p[1]))
+            if record:
+                rec["t"].append(itr * DT)
+                rec["ee"].append(p)
+                rec["quat"].append(quat)
+                rec["q"].append(arm.q)
+            # (3) User command (§3.2). The user's own goal test is the same test on the same
+            # pose as step 6, so the episode ends on the tick it succeeds and the "v = 0 after
+            # reaching the goal" branch never acts; it is kept for fidelity.
+            at_user_goal = A.at_goal(p, quat, user_goal, quat_thr)
+            if human_goal_reached:
+                v = (0.0, 0.0, 0.0)
+            else:
+                v = A.user_bot(p, (wx[k], wy[k]))
+                if k < last and (wx[k] < p[0] or math.hypot(v[0], v[1]) < _WAYPOINT_MIN_COMMAND):
+                    k += 1  # takes effect next tick
+                if at_user_goal:
+                    human_goal_reached = True
+            u = A.user_twist(v)
+            # (4) Belief update with robot V / Q (targets chosen at the start-of-tick pose).
+            evals = [A.evaluate_goal(p, quat, u, g, act_after_user=True) for g in goals]
+            predictor.update([e.q_value for e in evals], [e.value for e in evals])
+            probs = predictor.probs
+            if record:
+                rec["belief"].append(probs)
+            # (5) Assisted twist, executed (no collision / joint-limit handling in teleop).
+            actions = [e.action for e in evals]
+            if blend:
+                xi = A.blend_twist(actions, probs, u)
+            else:
+                xi = A.hindsight_twist(actions, probs, u)
+            bounded += arm.execute_twist(xi).bounded
+            # (6) Goal check on the start-of-tick pose; first goal in index order. Goal 0 is
+            # checked first, so reaching it stops the episode even when goal 1 overlaps.
+            if at_user_goal:
+                time = min(max(itr * DT, 0.0), max_time)
+                reached = True
+                break
+        out: dict[str, Any] = {
+            "time": float(time),
+            "ticks": itr,
+            "reached": reached,
+            "waypoint": k,
+            "belief0": predictor.probs[0],
+            "bounded": int(bounded),
+            "xy": np.array(xy),
+        }
+        if record:
+            out["t"] = np.array(rec["t"])
+            out["robot_ee"] = np.array(rec["ee"]).reshape(-1, 3)
+            out["robot_quat"] = np.array(rec["quat"]).reshape(-1, 4)
+            out["robot_q"] = np.array(rec["q"]).reshape(-1, 6)
+            out["belief"] = np.array(rec["belief"]).reshape(-1, len(goals))
+        return out
+
+    # ------------------------------------------------------------------ sampling / surrogate
+
+    def sample_uniform(self, rng: np.random.Generator, n: int) -> np.ndarray:
+        """Uniform samples in the clip box, shape ``(n, 9)`` (`domains.md` §3.1)."""
+        return rng.uniform(SOLUTION_LOWER, SOLUTION_UPPER, size=(n, self.solution_dim))
+
+    def surrogate_regularization(self, solutions):
+        """The clip cost of :func:`regularization_cost` in torch, ``(B, 9) -> (B,)`` (§5)."""
+        import torch
+
+        lower = torch.as_tensor(SOLUTION_LOWER, dtype=solutions.dtype, device=solutions.device)
+        upper = torch.as_tensor(SOLUTION_UPPER, dtype=solutions.dtype, device=solutions.device)
+        viol = torch.clamp(lower - solutions, min=0.0) + torch.clamp(solutions - upper, min=0.0)
+        cost = torch.zeros(solutions.shape[0], dtype=solutions.dtype, device=solutions.device)
+        for group in _REG_GROUPS:
+            cost = cost + viol[:, list(group)].sum(dim=1) ** 2
+        return cost
