@@ -32,7 +32,7 @@ hydra:
     chdir: false
     config:
       override_dirname:
-        exclude_keys: [resume]
+        exclude_keys: [resume, tracking.uri, tracking.experiment, hydra.sweep.dir]
   run:
     dir: outputs/${now:%Y-%m-%d}/${now:%H-%M-%S}_${hydra.runtime.choices.algo}_${hydra.runtime.choices.domain}_s${seed}
   sweep:

@@ -167,18 +167,22 @@ def run(
     progress = Progress(total=algo.budget, enabled=bool(cfg.progress), initial=algo.evals,
                         desc=f"{cfg.algo.name}/{cfg.domain.name} s{cfg.seed}")
     metrics: dict[str, float] = {}
+    checkpoint_s = 0.0
     status = "FAILED"
     try:
         with build_evaluator(cfg.eval, cfg.domain) as evaluator:
             while not algo.done:
                 before = algo.evals
                 metrics = algo.iterate(evaluator)
+                metrics["time/checkpoint_s"] = checkpoint_s
+                # Metrics first, then the checkpoint: a run killed in between redoes (and
+                # re-logs, identically) this iteration instead of losing its metrics.
+                tracker.log_metrics(metrics, step=algo.itr)
                 if cfg.checkpoint:
                     t0 = time.perf_counter()
                     save_checkpoint(output_dir, {"algo": algo, "run_id": run_id,
                                                  "fingerprint": fingerprint})
-                    metrics["time/checkpoint_s"] = time.perf_counter() - t0
-                tracker.log_metrics(metrics, step=algo.itr)
+                    checkpoint_s = time.perf_counter() - t0
                 progress.update(algo.evals - before, qd=metrics["archive/qd_score"],
                                 cov=metrics["archive/coverage"])
                 if not progress.active and algo.itr % 10 == 0:

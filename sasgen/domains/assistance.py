@@ -16,6 +16,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Sequence
+from typing import NamedTuple
 
 __all__ = [
     "ACTION_APPLY_TIME",
@@ -318,8 +319,7 @@ def apply_twist(
 # ============================================================================== per goal
 
 
-@dataclasses.dataclass
-class TargetEvaluation:
+class TargetEvaluation(NamedTuple):
     """Value, Q-value and action of a goal's min-value target (AP1G, `domains.md` §2.5).
 
     Attributes:
@@ -367,8 +367,10 @@ def evaluate_goal(
 ) -> TargetEvaluation:
     """V, Q and action of one goal for a robot (or human) pose and a user twist (§2.5).
 
-    The target is the min-V one at the current pose. ``Q = C_t(d) + V_t(d′) + C_r(θ) +
-    V_r(θ′)`` with ``(d′, θ′)`` after applying ``user_action`` for τ (``apply_twist``).
+    The target is the min-V one at the current pose (:func:`select_target`).
+    ``Q = C_t(d) + V_t(d′) + C_r(θ) + V_r(θ′)`` with ``(d′, θ′)`` after applying
+    ``user_action`` for τ (:func:`apply_twist`). This is the per-tick hot path, so the pieces
+    are inlined; the helper functions above define the same quantities.
 
     Args:
         position: Current pose position.
@@ -381,18 +383,30 @@ def evaluate_goal(
     index, value, d, theta = select_target(position, quaternion, goal)
     q_t = goal.quaternions[index]
     p_t = goal.position
-    p2, q2 = apply_twist(position, quaternion, user_action)
+    tau = ACTION_APPLY_TIME
+    p2 = (
+        position[0] + tau * user_action[0],
+        position[1] + tau * user_action[1],
+        position[2] + tau * user_action[2],
+    )
+    wx, wy, wz = user_action[3], user_action[4], user_action[5]
+    if wx * wx + wy * wy + wz * wz > MIN_ROTATION_NORM * MIN_ROTATION_NORM:
+        _, q2 = apply_twist(position, quaternion, user_action, tau)
+        theta2 = quat_distance(q2, q_t)
+    else:  # the user never rotates (§2.5): θ′ = θ
+        q2 = quaternion
+        theta2 = theta
     d2 = math.sqrt((p2[0] - p_t[0]) ** 2 + (p2[1] - p_t[1]) ** 2 + (p2[2] - p_t[2]) ** 2)
-    rotated = q2[0] != quaternion[0] or q2[1] != quaternion[1] or q2[2] != quaternion[2]
-    theta2 = quat_distance(q2, q_t) if rotated else theta
-    q_value = cost_translation(d) + value_translation(d2) + cost_rotation(theta) + value_rotation(
-        theta2
+    q_value = (
+        cost_translation(d) + value_translation(d2) + cost_rotation(theta) + value_rotation(theta2)
     )
     if act_after_user:
-        action = target_action(p2, q2, p_t, q_t, theta2)
+        vx, vy, vz = action_translation(p2, p_t)
+        ax, ay, az = action_rotation(q2, q_t, theta2)
     else:
-        action = target_action(position, quaternion, p_t, q_t, theta)
-    return TargetEvaluation(value, q_value, action, index)
+        vx, vy, vz = action_translation(position, p_t)
+        ax, ay, az = action_rotation(quaternion, q_t, theta)
+    return TargetEvaluation(value, q_value, (vx, vy, vz, ax, ay, az), index)
 
 
 # ============================================================================== belief (§2.6)
@@ -418,37 +432,39 @@ class GoalPredictor:
     def reset(self) -> None:
         """Uniform belief ``log b_g = log(1/N)``."""
         self.log_probs = [-math.log(self.n_goals)] * self.n_goals
+        self._probs = [1.0 / self.n_goals] * self.n_goals
 
     @property
     def probs(self) -> list[float]:
-        """Belief ``b`` (list of floats summing to 1)."""
-        return [math.exp(v) for v in self.log_probs]
+        """Belief ``b`` (a new list of floats summing to 1)."""
+        return list(self._probs)
 
     def update(self, q_values: Sequence[float], values: Sequence[float]) -> None:
         """One belief step: ``log b ← log b − (Q − V)``, normalise, clip the max at 0.99.
 
         Skipped entirely if any Q or V is nan (`domains.md` §2.6). Clip: if
-        ``b_max > 0.99`` every other goal gets ``(b_max − 0.99)/(N − 1)`` and ``b_max := 0.99``.
+        ``b_max > 0.99`` every other goal gets ``(b_max − 0.99)/(N − 1)`` and ``b_max := 0.99``
+        (done on the probabilities, then back to log space).
         """
         n = self.n_goals
         if len(q_values) != n or len(values) != n:
-            raise ValueError(f"expected {n} Q-values and values")
-        for a, b in zip(q_values, values):
-            if a != a or b != b:  # nan
-                return
+            raise ValueError(f"expected {n} Q-values and {n} values")
         logs = [lp - (qv - v) for lp, qv, v in zip(self.log_probs, q_values, values)]
         top = max(logs)
-        lse = top + math.log(sum(math.exp(x - top) for x in logs))
+        if top != top or any(x != x for x in logs):  # nan in Q or V: no update
+            return
+        exps = [math.exp(x - top) for x in logs]
+        total = sum(exps)
+        probs = [e / total for e in exps]
+        lse = top + math.log(total)
         logs = [x - lse for x in logs]
-        i_max = logs.index(max(logs))
-        b_max = math.exp(logs[i_max])
-        if b_max > BELIEF_MAX and n > 1:
-            share = (b_max - BELIEF_MAX) / (n - 1)
-            logs = [
-                math.log(BELIEF_MAX) if i == i_max else math.log(math.exp(x) + share)
-                for i, x in enumerate(logs)
-            ]
+        i_max = max(range(n), key=probs.__getitem__)  # first maximum
+        if probs[i_max] > BELIEF_MAX and n > 1:
+            share = (probs[i_max] - BELIEF_MAX) / (n - 1)
+            probs = [BELIEF_MAX if i == i_max else b + share for i, b in enumerate(probs)]
+            logs = [math.log(b) for b in probs]
         self.log_probs = logs
+        self._probs = probs
 
 
 # ============================================================================== user (§2.7)
@@ -488,13 +504,20 @@ def hindsight_twist(
     actions: Sequence[Sequence[float]], probs: Sequence[float], user_action: Sequence[float]
 ) -> Twist:
     """``ξ = Σ_g b_g a_g / Σ_g b_g + u`` (hindsight optimisation, `domains.md` §3.3)."""
-    total = sum(probs)
-    out = [0.0] * 6
-    for a, b in zip(actions, probs):
-        w = b / total
-        for k in range(6):
-            out[k] += w * a[k]
-    return tuple(o + u for o, u in zip(out, user_action))  # type: ignore[return-value]
+    inv = 1.0 / sum(probs)
+    o0, o1, o2, o3, o4, o5 = 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    for b, a in zip(probs, actions):
+        o0 += b * a[0]
+        o1 += b * a[1]
+        o2 += b * a[2]
+        o3 += b * a[3]
+        o4 += b * a[4]
+        o5 += b * a[5]
+    u = user_action
+    return (
+        o0 * inv + u[0], o1 * inv + u[1], o2 * inv + u[2],
+        o3 * inv + u[3], o4 * inv + u[4], o5 * inv + u[5],
+    )
 
 
 def blend_twist(

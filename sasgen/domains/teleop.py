@@ -217,7 +217,9 @@ class TeleopDomain(Domain):
         wx = waypoints[:, 0].tolist()
         wy = waypoints[:, 1].tolist()
         last = len(wx) - 1
-        user_goal = goals[0]
+        goal0, goal1 = goals
+        evaluate = A.evaluate_goal
+        twist_fn = A.blend_twist if blend else A.hindsight_twist
         k = 0
         human_goal_reached = False
         time = max_time
@@ -244,7 +246,7 @@ class TeleopDomain(Domain):
             # (3) User command (§3.2). The user's own goal test is the same test on the same
             # pose as step 6, so the episode ends on the tick it succeeds and the "v = 0 after
             # reaching the goal" branch never acts; it is kept for fidelity.
-            at_user_goal = A.at_goal(p, quat, user_goal, quat_thr)
+            at_user_goal = A.at_goal(p, quat, goal0, quat_thr)
             if human_goal_reached:
                 v = (0.0, 0.0, 0.0)
             else:
@@ -255,17 +257,14 @@ class TeleopDomain(Domain):
                     human_goal_reached = True
             u = A.user_twist(v)
             # (4) Belief update with robot V / Q (targets chosen at the start-of-tick pose).
-            evals = [A.evaluate_goal(p, quat, u, g, act_after_user=True) for g in goals]
-            predictor.update([e.q_value for e in evals], [e.value for e in evals])
+            e0 = evaluate(p, quat, u, goal0, act_after_user=True)
+            e1 = evaluate(p, quat, u, goal1, act_after_user=True)
+            predictor.update((e0.q_value, e1.q_value), (e0.value, e1.value))
             probs = predictor.probs
             if record:
                 rec["belief"].append(probs)
             # (5) Assisted twist, executed (no collision / joint-limit handling in teleop).
-            actions = [e.action for e in evals]
-            if blend:
-                xi = A.blend_twist(actions, probs, u)
-            else:
-                xi = A.hindsight_twist(actions, probs, u)
+            xi = twist_fn((e0.action, e1.action), probs, u)
             bounded += arm.execute_twist(xi).bounded
             # (6) Goal check on the start-of-tick pose; first goal in index order. Goal 0 is
             # checked first, so reaching it stops the episode even when goal 1 overlaps.

@@ -12,7 +12,7 @@ from sasgen.tracking import MemorySink
 
 
 def _run(tmp_path, overrides, name="run"):
-    cfg = compose_config(["tracking.enabled=false", "progress=false", "~surrogate"] + overrides)
+    cfg = compose_config(["tracking.enabled=false", "progress=false"] + overrides)
     mem = MemorySink()
     result = run(cfg, output_dir=tmp_path / name, extra_sinks=[mem])
     return result, mem
@@ -86,7 +86,7 @@ def test_failed_evaluations_are_counted_and_kept_out(tmp_path, monkeypatch):
 def test_metrics_and_artifacts_land_in_mlflow(tmp_path, mlflow_uri):
     from mlflow.tracking import MlflowClient
 
-    cfg = compose_config(["~surrogate", "algo=map_elites", "budget=40", "progress=false",
+    cfg = compose_config(["algo=map_elites", "budget=40", "progress=false",
                           f"tracking.uri={mlflow_uri}", "tracking.experiment=e2e-test"])
     result = run(cfg, output_dir=tmp_path / "run")
     client = MlflowClient(tracking_uri=mlflow_uri)

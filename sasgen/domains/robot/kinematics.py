@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 import os
+from itertools import chain
 from collections.abc import Callable, Sequence
 from importlib import resources
 from typing import Any, NamedTuple
@@ -21,6 +22,10 @@ from typing import Any, NamedTuple
 import numpy as np
 import pybullet
 from scipy.linalg import lapack
+
+_chain = chain.from_iterable
+_dgesv = lapack.dgesv
+_dposv = lapack.dposv
 
 __all__ = [
     "ARM_JOINT_NAMES",
@@ -36,6 +41,7 @@ __all__ = [
     "TwistSolution",
     "VELOCITY_SCALE",
     "bounded_lstsq",
+    "scipy_bounded_lstsq",
     "urdf_path",
 ]
 
@@ -115,23 +121,98 @@ def bounded_lstsq(
 ) -> np.ndarray:
     """Box-bounded linear least squares ``argmin ½‖J x − ξ‖²`` s.t. ``lower ≤ x ≤ upper``.
 
-    Stands in for OpenRAVE/prpy's ``fmin_l_bfgs_b`` (`domains.md` §2.3 step 3, "an exact
-    bounded least-squares solve is an acceptable substitute"). Only called when the plain
-    solution of ``J x = ξ`` violates a bound, which is rare, so SciPy's BVLS is used here.
-    This is the single place to swap the solver (pass ``bounded_solver=`` to :class:`MicoArm`).
+    Stands in for prpy's ``fmin_l_bfgs_b`` (`domains.md` §2.3 step 3: "an exact bounded
+    least-squares solve is an acceptable substitute"). Active-set BVLS (Stark & Parker 1995)
+    on the normal equations ``G = JᵀJ``, ``c = Jᵀξ``, started from the feasible point nearest
+    0 with every variable free (here ``lower ≤ 0 ≤ upper``, so that is 0): each inner step
+    solves for the free variables and moves towards that solution until a bound blocks, then
+    fixes the blocking variable; an outer step frees the bound variable whose KKT multiplier
+    has the wrong sign. Exact up to rounding (tests compare with SciPy's ``lsq_linear``), and
+    ~10× faster than it on 6×6 problems: a bound is active on ~8 % of teleop ticks (the first
+    ticks near the wrist singularity of q0). Swap solvers by passing ``bounded_solver=`` to
+    :class:`MicoArm` (e.g. :func:`scipy_bounded_lstsq`).
 
     Args:
-        jacobian: ``(6, 6)`` EE Jacobian.
-        twist: ``(6,)`` desired twist.
-        lower: ``(6,)`` lower bounds.
-        upper: ``(6,)`` upper bounds (``upper > lower``).
+        jacobian: ``(m, n)`` matrix (the ``(6, 6)`` EE Jacobian).
+        twist: ``(m,)`` desired twist.
+        lower: ``(n,)`` lower bounds.
+        upper: ``(n,)`` upper bounds (``upper ≥ lower``).
 
     Returns:
-        ``(6,)`` joint velocities inside the bounds.
+        ``(n,)`` joint velocities inside the bounds.
     """
-    from scipy.optimize import lsq_linear  # imported lazily: off the hot path
+    gram = jacobian.T @ jacobian
+    c = jacobian.T @ twist
+    n = gram.shape[0]
+    lo = lower.tolist()
+    hi = upper.tolist()
+    x = [min(max(0.0, lo[i]), hi[i]) for i in range(n)]
+    state = [0] * n  # -1: fixed at lower, +1: fixed at upper, 0: free
+    scale = 1.0 + float(np.abs(c).max())
+    for _ in range(4 * n):  # outer iterations (KKT releases); a handful suffice
+        for _ in range(n + 1):  # inner: minimise over the free set, keeping feasibility
+            free = [i for i in range(n) if state[i] == 0]
+            if not free:
+                break
+            rows = gram[free]
+            rhs = c[free]
+            fixed = [i for i in range(n) if state[i] != 0]
+            if fixed:
+                rhs = rhs - rows[:, fixed] @ np.array([x[i] for i in fixed])
+            block = rows[:, free]
+            _, z, info = _dposv(block, rhs)
+            if info != 0:  # singular free block: minimum-norm solution
+                z = np.linalg.lstsq(block, rhs, rcond=None)[0]
+            z = z.tolist()
+            alpha, hit = 1.0, -1
+            for j, i in enumerate(free):
+                zi = z[j]
+                if zi < lo[i]:
+                    a = (lo[i] - x[i]) / (zi - x[i])
+                elif zi > hi[i]:
+                    a = (hi[i] - x[i]) / (zi - x[i])
+                else:
+                    continue
+                if a < alpha:
+                    alpha, hit = a, i
+            if hit < 0:
+                for j, i in enumerate(free):
+                    x[i] = z[j]
+                break
+            for j, i in enumerate(free):
+                zj, xj = z[j], x[i]
+                xn = xj + alpha * (zj - xj)
+                if i == hit:
+                    xn, state[i] = (lo[i], -1) if zj < xj else (hi[i], 1)
+                elif zj < xj and xn <= lo[i]:
+                    xn, state[i] = lo[i], -1
+                elif zj > xj and xn >= hi[i]:
+                    xn, state[i] = hi[i], 1
+                x[i] = xn
+        # KKT multipliers of the fixed variables: w = Jᵀ(ξ − Jx) ≤ 0 at lower, ≥ 0 at upper.
+        w = (c - gram @ np.array(x)).tolist()
+        best, best_i = 1e-13 * scale, -1
+        for i in range(n):
+            if state[i] == -1 and w[i] > best:
+                best, best_i = w[i], i
+            elif state[i] == 1 and -w[i] > best:
+                best, best_i = -w[i], i
+        if best_i < 0:
+            break
+        state[best_i] = 0
+    return np.array(x)
 
-    result = lsq_linear(jacobian, twist, bounds=(lower, upper), method="bvls")
+
+def scipy_bounded_lstsq(
+    jacobian: np.ndarray, twist: np.ndarray, lower: np.ndarray, upper: np.ndarray
+) -> np.ndarray:
+    """The same problem as :func:`bounded_lstsq` solved by SciPy's ``lsq_linear`` (BVLS).
+
+    Reference implementation (tests) and drop-in alternative; ~0.3 ms per call.
+    """
+    from scipy.optimize import lsq_linear
+
+    result = lsq_linear(jacobian, twist, bounds=(lower, upper), method="bvls", tol=1e-14)
     return np.clip(result.x, lower, upper)
 
 
@@ -161,8 +242,9 @@ class MicoArm:
     """A kinematic MICO arm in its own PyBullet DIRECT client (`domains.md` §2.2, §2.3, §7).
 
     The arm state is the 6-vector of arm joint positions ``q`` (fingers stay at 0, never
-    commanded). PyBullet is used for forward kinematics, the Jacobian and self collision; the
-    joint state in PyBullet is synchronised lazily from ``q`` before each query.
+    commanded, §2.2). PyBullet provides forward kinematics, the Jacobian and self collision;
+    its joint state is synchronised lazily from ``q`` before each query. Internally ``q`` is a
+    list of floats: the per-tick work is on 6-vectors, where plain floats beat numpy.
 
     Attributes:
         base_position: World position of ``mico_link_base`` (identity orientation).
@@ -190,24 +272,23 @@ class MicoArm:
         self.base_position = tuple(float(v) for v in base_position)
         self.urdf = urdf or urdf_path()
         self.bounded_solver = bounded_solver
-        self._q = np.array(q_init, dtype=np.float64)
-        if self._q.shape != (6,):
-            raise ValueError(f"q_init must have 6 values, got {self._q.shape}")
-        # Filled from the URDF on connect (kept after unpickling to avoid a reconnect for
-        # attribute access); defaults here are the §2.2 values.
-        self.q_lower = np.array([-CONTINUOUS_LIMIT, -3.8451785, -4.104090] + [-CONTINUOUS_LIMIT] * 3)
-        self.q_upper = np.array([CONTINUOUS_LIMIT, 0.7035858, 0.95768524] + [CONTINUOUS_LIMIT] * 3)
-        self.v_max = np.array([0.84, 0.8425, 0.83, 0.84, 0.84, 0.84])
+        # §2.2 values; replaced by the URDF's on connect (identical for the packaged URDF).
+        self._set_limits(
+            [-CONTINUOUS_LIMIT, -3.8451785, -4.104090] + [-CONTINUOUS_LIMIT] * 3,
+            [CONTINUOUS_LIMIT, 0.7035858, 0.95768524] + [CONTINUOUS_LIMIT] * 3,
+            [0.84, 0.8425, 0.83, 0.84, 0.84, 0.84],
+        )
         self._client: Any = None
         self._pid: int | None = None
         self._synced = False
-        self._init_limits()
+        self._q: list[float] = []
+        self.set_q(q_init)
 
     # ------------------------------------------------------------------ pickling / client
 
     def __getstate__(self) -> dict[str, Any]:
         state = self.__dict__.copy()
-        for key in ("_client", "_cid", "_body", "_pid"):
+        for key in ("_cid", "_body"):
             state.pop(key, None)
         state["_client"] = None
         state["_pid"] = None
@@ -217,12 +298,21 @@ class MicoArm:
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.__dict__.update(state)
 
-    def _init_limits(self) -> None:
-        self._lo_clip = self.q_lower + _CLIP_EPS
-        self._hi_clip = self.q_upper - _CLIP_EPS
-        self._lo_tol = self.q_lower + JOINT_LIMIT_TOLERANCE
-        self._hi_tol = self.q_upper - JOINT_LIMIT_TOLERANCE
-        self._inv_vmax = 1.0 / self.v_max
+    def _set_limits(
+        self, lower: Sequence[float], upper: Sequence[float], vmax: Sequence[float]
+    ) -> None:
+        self.q_lower = np.array(lower, dtype=np.float64)
+        self.q_upper = np.array(upper, dtype=np.float64)
+        self.v_max = np.array(vmax, dtype=np.float64)
+        self._lo_clip = [v + _CLIP_EPS for v in lower]
+        self._hi_clip = [v - _CLIP_EPS for v in upper]
+        # Only joints with real limits can come near them (continuous ones sit at ±1e4).
+        self._limited = [i for i in range(6) if upper[i] - lower[i] < CONTINUOUS_LIMIT]
+        self._lo_tol = [v + JOINT_LIMIT_TOLERANCE for v in lower]
+        self._hi_tol = [v - JOINT_LIMIT_TOLERANCE for v in upper]
+        self._vmax = [float(v) for v in vmax]
+        self._neg_vmax = [-float(v) for v in vmax]
+        self._inv_vmax = [1.0 / v for v in vmax]
 
     @property
     def client(self) -> Any:
@@ -236,52 +326,56 @@ class MicoArm:
 
         client = bullet_client.BulletClient(connection_mode=pybullet.DIRECT)
         body = client.loadURDF(
-            self.urdf, basePosition=self.base_position, baseOrientation=(0, 0, 0, 1),
+            self.urdf,
+            basePosition=self.base_position,
+            baseOrientation=(0.0, 0.0, 0.0, 1.0),
             useFixedBase=True,
         )
         joints: dict[str, int] = {}
         links: dict[str, int] = {BASE_LINK_NAME: -1}
-        for j in range(client.getNumJoints(body)):
-            info = client.getJointInfo(body, j)
+        movable: list[int] = []
+        infos = [client.getJointInfo(body, j) for j in range(client.getNumJoints(body))]
+        for j, info in enumerate(infos):
             joints[info[1].decode()] = j
             links[info[12].decode()] = j
+            if info[2] != pybullet.JOINT_FIXED:
+                movable.append(j)
         self._client, self._cid, self._body, self._pid = client, client._client, body, os.getpid()
-        self.joint_index: dict[str, int] = joints
-        self.link_index: dict[str, int] = links
+        self.joint_index = joints
+        self.link_index = links
         self._arm_joints = [joints[n] for n in ARM_JOINT_NAMES]
         self._finger_joints = [joints[n] for n in FINGER_JOINT_NAMES]
-        self._movable = sorted(
-            j for j in range(client.getNumJoints(body))
-            if client.getJointInfo(body, j)[2] != pybullet.JOINT_FIXED
-        )
-        # Column of each arm joint among the movable joints passed to calculateJacobian.
-        self._jac_cols = [self._movable.index(j) for j in self._arm_joints]
         self._ee = links[EE_LINK_NAME]
+        # calculateJacobian takes positions of all movable joints (fingers at 0); these are
+        # the columns of the arm joints in its output.
+        self._jac_cols = [movable.index(j) for j in self._arm_joints]
+        self._jac_first6 = self._jac_cols == list(range(6))
+        self._n_movable = len(movable)
+        self._zeros = [0.0] * len(movable)
         lower, upper, vmax = [], [], []
         for j in self._arm_joints:
-            info = client.getJointInfo(body, j)
-            if info[8] <= info[9]:  # limited (revolute) joint
+            info = infos[j]
+            if info[8] <= info[9]:  # revolute joint with limits
                 lower.append(info[8])
                 upper.append(info[9])
-            else:  # continuous joint: PyBullet reports lower 0 > upper -1
+            else:  # continuous: PyBullet reports lower 0 > upper -1
                 lower.append(-CONTINUOUS_LIMIT)
                 upper.append(CONTINUOUS_LIMIT)
             vmax.append(info[11])
-        self.q_lower, self.q_upper, self.v_max = np.array(lower), np.array(upper), np.array(vmax)
-        self._init_limits()
-        self._q_all = [0.0] * len(self._movable)  # finger joints stay at 0
-        self._zeros = [0.0] * len(self._movable)
-        self._collision_pairs = [
-            (links[a], links[b]) for a, b in SELF_COLLISION_PAIRS
-        ]
+        self._set_limits(lower, upper, vmax)
+        self._collision_pairs = [(links[a], links[b]) for a, b in SELF_COLLISION_PAIRS]
         for j in self._finger_joints:
             client.resetJointState(body, j, 0.0)
         self._synced = False
 
+    def _ensure(self) -> None:
+        if self._client is None or self._pid != os.getpid():
+            self._connect()
+
     @property
     def body(self) -> int:
         """PyBullet body id of the robot (connects if needed)."""
-        self.client  # noqa: B018 - ensures the connection
+        self._ensure()
         return self._body
 
     # ------------------------------------------------------------------ state
@@ -289,18 +383,18 @@ class MicoArm:
     @property
     def q(self) -> np.ndarray:
         """Current arm configuration ``(6,)`` (a copy)."""
-        return self._q.copy()
+        return np.array(self._q)
 
     def set_q(self, q: Sequence[float]) -> None:
-        """Sets the arm configuration (no clipping, no motion: a state write)."""
-        q = np.asarray(q, dtype=np.float64)
-        if q.shape != (6,):
-            raise ValueError(f"q must have 6 values, got {q.shape}")
-        self._q = q.copy()
+        """Sets the arm configuration (a state write: no clipping, no motion)."""
+        values = [float(v) for v in q]
+        if len(values) != 6:
+            raise ValueError(f"q must have 6 values, got {len(values)}")
+        self._q = values
         self._synced = False
 
     def teleport(self, q: Sequence[float]) -> None:
-        """Teleports the arm to ``q`` (collab resets / replanning flips, `domains.md` §4.7)."""
+        """Teleports the arm to ``q`` (collab resets and replanning flips, `domains.md` §4.7)."""
         self.set_q(q)
 
     def _sync(self) -> None:
@@ -308,8 +402,7 @@ class MicoArm:
             self._connect()
         if not self._synced:
             pybullet.resetJointStatesMultiDof(
-                self._body, self._arm_joints, [[v] for v in self._q.tolist()],
-                physicsClientId=self._cid,
+                self._body, self._arm_joints, [[v] for v in self._q], physicsClientId=self._cid
             )
             self._synced = True
 
@@ -319,11 +412,11 @@ class MicoArm:
         """Forward kinematics of the EE frame ``mico_end_effector`` at the current ``q``.
 
         Returns:
-            ``(position (x, y, z), quaternion (x, y, z, w))``, world frame, plain tuples.
+            ``(position (x, y, z), quaternion (x, y, z, w))`` in the world frame (tuples).
         """
         self._sync()
-        # Index 0/1 = link COM frame in double precision; the EE link has a zero inertial
-        # offset so it coincides with the link frame (indices 4/5 are float32-rounded).
+        # Entries 0/1 (link COM frame) are double precision; the EE link has a zero inertial
+        # offset, so they equal the link frame (entries 4/5 are rounded to float32).
         state = pybullet.getLinkState(
             self._body, self._ee, computeForwardKinematics=True, physicsClientId=self._cid
         )
@@ -338,118 +431,140 @@ class MicoArm:
         return np.array(self.ee_pose()[1])
 
     def ee_rotation(self) -> np.ndarray:
-        """EE rotation matrix ``(3, 3)`` (columns = EE axes in the world frame)."""
-        quat = self.ee_pose()[1]
-        return np.array(pybullet.getMatrixFromQuaternion(quat)).reshape(3, 3)
+        """EE rotation matrix ``(3, 3)`` (columns: EE axes in the world frame)."""
+        return np.array(pybullet.getMatrixFromQuaternion(self.ee_pose()[1])).reshape(3, 3)
 
     def jacobian(self, q: Sequence[float] | None = None) -> np.ndarray:
         """World-frame EE Jacobian ``(6, 6)``: linear rows stacked on angular rows.
 
-        Computed at the EE origin with ``calculateJacobian`` over all movable joints (fingers at
-        0), keeping the 6 arm columns (`domains.md` §2.3 step 2, §7).
+        ``calculateJacobian`` at the EE origin over all movable joints (fingers at 0), keeping
+        the 6 arm columns (`domains.md` §2.3 step 2, §7). It matches OpenRAVE's
+        ``CalculateJacobian`` / ``CalculateAngularVelocityJacobian`` (world frame; the base has
+        identity orientation).
 
         Args:
             q: Configuration (default: the current one).
         """
-        if self._client is None or self._pid != os.getpid():
-            self._connect()
-        q_all = self._q_all
-        qs = self._q.tolist() if q is None else [float(v) for v in q]
-        for col, v in zip(self._jac_cols, qs):
-            q_all[col] = v
+        self._ensure()
+        qs = self._q if q is None else [float(v) for v in q]
+        if self._jac_first6:
+            q_all = qs + self._zeros[6:]
+        else:
+            q_all = list(self._zeros)
+            for col, v in zip(self._jac_cols, qs):
+                q_all[col] = v
         lin, ang = pybullet.calculateJacobian(
             self._body, self._ee, (0.0, 0.0, 0.0), q_all, self._zeros, self._zeros,
             physicsClientId=self._cid,
         )
-        jac = np.array(lin + ang)  # (6, n_movable)
-        if jac.shape[1] != 6 or self._jac_cols != list(range(6)):
-            jac = jac[:, self._jac_cols]
-        return jac
+        n = self._n_movable
+        jac = np.fromiter(_chain(lin + ang), np.float64, 6 * n).reshape(6, n)
+        if self._jac_first6:
+            return jac[:, :6]
+        return jac[:, self._jac_cols]
 
     # ------------------------------------------------------------------ twist execution
 
-    def velocity_bounds(self, q: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    def velocity_bounds(self, q: Sequence[float] | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Joint-velocity box of `domains.md` §2.3 step 3 at ``q`` (default: current).
 
         ``|q̇_i| ≤ vmax_i``; ``[0, vmax_i]`` when ``q_i ≤ qmin_i + 0.03``; ``[−vmax_i, 0]``
         when ``q_i ≥ qmax_i − 0.03``.
         """
-        q = self._q if q is None else np.asarray(q, dtype=np.float64)
-        lower = np.where(q <= self._lo_tol, 0.0, -self.v_max)
-        upper = np.where(q >= self._hi_tol, 0.0, self.v_max)
+        lower, upper = self._bounds(self._q if q is None else [float(v) for v in q])
+        return np.array(lower), np.array(upper)
+
+    def _bounds(self, q: list[float]) -> tuple[list[float], list[float]]:
+        lower, upper = self._neg_vmax, self._vmax
+        copied = False
+        for i in self._limited:
+            if q[i] <= self._lo_tol[i]:
+                if not copied:
+                    lower, upper, copied = list(lower), list(upper), True
+                lower[i] = 0.0
+            elif q[i] >= self._hi_tol[i]:
+                if not copied:
+                    lower, upper, copied = list(lower), list(upper), True
+                upper[i] = 0.0
         return lower, upper
 
     def twist_to_joint_velocity(self, twist: Sequence[float]) -> TwistSolution:
         """Joint velocities for a world-frame EE twist (`domains.md` §2.3 steps 2-5).
 
-        Exact solve of ``J q̇ = ξ`` (LAPACK ``dgesv``) when it lies inside the velocity box,
-        otherwise the bounded least-squares solver. Then the achieved twist, the joint-limit
-        flag and the 0.95 velocity scaling.
+        Step 3: the exact solution of ``J q̇ = ξ`` (LAPACK ``dgesv``) when it lies inside the
+        velocity box, otherwise :attr:`bounded_solver`. Step 4: the achieved twist
+        ``ξ_opt = J q̇`` and the joint-limit flag ``‖(ξ_opt/ξ)[0:3]‖ < 0.6``. Step 5: if
+        ``max_i |q̇_i|/vmax_i > 0.95``, scale ``q̇`` down to 0.95.
 
         Args:
             twist: ``[v (3), ω (3)]`` at the EE origin, world frame.
         """
-        xi = np.asarray(twist, dtype=np.float64)
+        qd, achieved, limit, bounded = self._solve(twist)
+        return TwistSolution(np.array(qd), achieved, limit, bounded)
+
+    def _solve(self, twist: Sequence[float]) -> tuple[list[float], np.ndarray, bool, bool]:
+        xi = np.array(twist, dtype=np.float64)
         jac = self.jacobian()
-        q = self._q
-        lower = -self.v_max
-        upper = self.v_max
-        near_lo = q <= self._lo_tol
-        near_hi = q >= self._hi_tol
-        if near_lo.any() or near_hi.any():
-            lower = np.where(near_lo, 0.0, lower)
-            upper = np.where(near_hi, 0.0, upper)
-        _, _, qdot, info = lapack.dgesv(jac, xi)
-        bounded = info != 0 or bool(((qdot < lower) | (qdot > upper)).any())
+        lower, upper = self._bounds(self._q)
+        _, _, sol, info = _dgesv(jac, xi)
+        qd = sol.tolist()
+        bounded = info != 0
+        if not bounded:
+            for v, lo, hi in zip(qd, lower, upper):
+                if v < lo or v > hi:
+                    bounded = True
+                    break
         if bounded:
-            qdot = self.bounded_solver(jac, xi, lower, upper)
-        achieved = jac @ qdot
-        # Joint-limit flag, §2.3 step 4: element-wise ratio; a zero desired component gives
-        # inf or nan in numpy and makes the flag False.
-        a0, a1, a2 = achieved[0], achieved[1], achieved[2]
-        x0, x1, x2 = xi[0], xi[1], xi[2]
+            sol = self.bounded_solver(jac, xi, np.array(lower), np.array(upper))
+            qd = sol.tolist()
+        achieved = jac @ sol
+        # Step 4: element-wise ratio of the translational parts; a zero desired component
+        # gives inf / nan in the reference (numpy), which makes the flag False.
+        x0, x1, x2 = float(twist[0]), float(twist[1]), float(twist[2])
         if x0 == 0.0 or x1 == 0.0 or x2 == 0.0:
             limit = False
         else:
-            ratio = math.hypot(a0 / x0, a1 / x1, a2 / x2)
-            limit = ratio < JOINT_LIMIT_RATIO  # False for nan / inf
-        ratio_max = float(np.max(np.abs(qdot) * self._inv_vmax))
-        if ratio_max > VELOCITY_SCALE:
-            qdot = qdot * (VELOCITY_SCALE / ratio_max)
-        return TwistSolution(qdot, achieved, bool(limit), bounded)
+            a0, a1, a2 = achieved.tolist()[:3]
+            limit = math.hypot(a0 / x0, a1 / x1, a2 / x2) < JOINT_LIMIT_RATIO
+        # Step 5: velocity scaling.
+        ratio = max([abs(v) * iv for v, iv in zip(qd, self._inv_vmax)])
+        if ratio > VELOCITY_SCALE:
+            s = VELOCITY_SCALE / ratio
+            qd = [v * s for v in qd]
+        return qd, achieved, bool(limit), bounded
 
-    def integrate(self, qdot: np.ndarray) -> None:
+    def integrate(self, qdot: Sequence[float]) -> None:
         """``q ← clip(q + 0.025·q̇, qmin + 1e-8, qmax − 1e-8)`` (`domains.md` §2.3 step 6)."""
-        q = self._q + DT * qdot
-        np.clip(q, self._lo_clip, self._hi_clip, out=q)
-        self._q = q
+        self._q = [
+            min(max(q + DT * v, lo), hi)
+            for q, v, lo, hi in zip(self._q, qdot, self._lo_clip, self._hi_clip)
+        ]
         self._synced = False
 
     def execute_twist(self, twist: Sequence[float]) -> TwistSolution:
-        """Solves for the joint velocities of ``twist`` and integrates one servo step."""
-        solution = self.twist_to_joint_velocity(twist)
-        self.integrate(solution.qdot)
-        return solution
+        """Solves for the joint velocities of ``twist`` and integrates one servo step (§2.3)."""
+        qd, achieved, limit, bounded = self._solve(twist)
+        self.integrate(qd)
+        return TwistSolution(np.array(qd), achieved, limit, bounded)
 
     # ------------------------------------------------------------------ self collision
 
     def self_collision(self) -> bool:
         """True if any pair of :data:`SELF_COLLISION_PAIRS` touches at the current ``q``.
 
-        One ``getClosestPoints(distance=0)`` per pair (the expensive call: ~10 µs per pair,
-        ~0.2 ms per check; collaboration only, `domains.md` §4.7, §7).
+        One ``getClosestPoints(distance=0)`` per pair, stopping at the first contact. The
+        expensive call of the collaboration loop (`domains.md` §4.7, §7): ~30 µs per check
+        when collision free (14 pairs), versus ~1.4 ms for an unrestricted query.
         """
         self._sync()
         body, cid = self._body, self._cid
         for link_a, link_b in self._collision_pairs:
-            if pybullet.getClosestPoints(
-                body, body, 0.0, link_a, link_b, physicsClientId=cid
-            ):
+            if pybullet.getClosestPoints(body, body, 0.0, link_a, link_b, physicsClientId=cid):
                 return True
         return False
 
     def colliding_pairs(self) -> list[tuple[str, str]]:
-        """All colliding pairs of :data:`SELF_COLLISION_PAIRS` (diagnostics, tests)."""
+        """All pairs of :data:`SELF_COLLISION_PAIRS` in contact at ``q`` (diagnostics, tests)."""
         self._sync()
         names = {v: k for k, v in self.link_index.items()}
         return [
