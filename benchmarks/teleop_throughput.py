@@ -28,7 +28,6 @@ from omegaconf import OmegaConf  # noqa: E402
 
 from sasgen.config import DomainConfig  # noqa: E402
 from sasgen.domains import assistance  # noqa: E402
-from sasgen.domains.robot import kinematics  # noqa: E402
 from sasgen.domains.teleop import TeleopDomain  # noqa: E402
 
 # Paper settings (conf/domain/teleop.yaml holds the same values).
@@ -116,8 +115,14 @@ def instrumented_split(
     patch(arm, "jacobian", "jacobian")
     patch(arm, "_solve", "solve")  # includes the jacobian call
     patch(arm, "integrate", "integrate")
-    for fn in ("evaluate_goal", "user_bot", "user_twist", "at_goal", "hindsight_twist",
-               "blend_twist"):
+    for fn in (
+        "evaluate_goal",
+        "user_bot",
+        "user_twist",
+        "at_goal",
+        "hindsight_twist",
+        "blend_twist",
+    ):
         patch(assistance, fn, "policy")
     patch(assistance.GoalPredictor, "update", "policy")
     try:
@@ -173,16 +178,22 @@ def main() -> None:
     assert all(r.ok for r in results), [r.reason for r in results if not r.ok][:3]
 
     print(f"method: {args.method}, scenarios: {args.n}")
-    print(f"throughput: {args.n / wall:.1f} scenarios/s (wall), {args.n / cpu:.1f} scenarios/s (CPU)")
+    print(
+        f"throughput: {args.n / wall:.1f} scenarios/s (wall), {args.n / cpu:.1f} scenarios/s (CPU)"
+    )
     print(f"mean ticks per episode: {ticks.mean():.1f} (max {ticks.max()})")
     print(f"time per tick: {wall / ticks.sum() * 1e6:.1f} us")
-    print(f"mean objective: {times.mean():.3f} s, timeouts: {(times >= domain.max_time).mean():.1%}")
+    print(
+        f"mean objective: {times.mean():.3f} s, timeouts: {(times >= domain.max_time).mean():.1%}"
+    )
     print(f"bounded least-squares solves: {bounded / ticks.sum():.1%} of ticks")
 
     subset = solutions[: max(1, min(args.n, 60))]
     shares, us_per_tick, calls = instrumented_split(domain, subset)
-    print(f"time split (instrumented pass, {len(subset)} scenarios, {us_per_tick:.1f} us/tick "
-          f"with timer overhead on {calls} calls):")
+    print(
+        f"time split (instrumented pass, {len(subset)} scenarios, {us_per_tick:.1f} us/tick "
+        f"with timer overhead on {calls} calls):"
+    )
     for name, share in shares.items():
         print(f"  {share:6.1%}  {name}")
 

@@ -78,6 +78,7 @@ class RepairConfig:
 
     time_limit_s: float = 2.0
     half_size: float = 0.025 + 1e-6
+    seed: int = 0  # SCIP randomization/randomseedshift (determinism)
 
 
 @dataclasses.dataclass
@@ -91,6 +92,12 @@ class CollabConfig:
     human_vel_coeff: float = 0.5
     softmax_temperature: float = 1000.0
     self_collision: bool = True
+    # "bounded": skip link pairs that provably cannot touch (exact, faster); "every_tick": query
+    # every pair after every executed twist (sasgen/domains/collab/collision.py).
+    collision_schedule: str = "bounded"
+    # Human-search penalty added to the MIQP cost: "reference" = (dst² + dv²)² as in
+    # noisy_human_repair (double square, `domains.md` §6 item 15); "single" = dst² + dv².
+    human_penalty: str = "reference"
     repair: RepairConfig = dataclasses.field(default_factory=RepairConfig)
 
 

@@ -20,6 +20,11 @@ from typing import NamedTuple
 
 __all__ = [
     "ACTION_APPLY_TIME",
+    "GOAL_QUATERNION_FLIPPED",
+    "Quat",
+    "Twist",
+    "Vec3",
+    "ZERO_TWIST",
     "GOAL_QUATERNION",
     "GOAL_Z",
     "Goal",
@@ -169,9 +174,7 @@ def at_goal(
 ) -> bool:
     """True if the pose is within 1 cm (3-D) and ``quat_threshold`` of either target (§2.4)."""
     gx, gy, gz = goal.position
-    dist = math.sqrt(
-        (gx - position[0]) ** 2 + (gy - position[1]) ** 2 + (gz - position[2]) ** 2
-    )
+    dist = math.sqrt((gx - position[0]) ** 2 + (gy - position[1]) ** 2 + (gz - position[2]) ** 2)
     if not dist < trans_threshold:
         return False
     return any(quat_distance(quaternion, q_t) < quat_threshold for q_t in goal.quaternions)
@@ -515,8 +518,12 @@ def hindsight_twist(
         o5 += b * a[5]
     u = user_action
     return (
-        o0 * inv + u[0], o1 * inv + u[1], o2 * inv + u[2],
-        o3 * inv + u[3], o4 * inv + u[4], o5 * inv + u[5],
+        o0 * inv + u[0],
+        o1 * inv + u[1],
+        o2 * inv + u[2],
+        o3 * inv + u[3],
+        o4 * inv + u[4],
+        o5 * inv + u[5],
     )
 
 

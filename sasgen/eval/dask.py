@@ -104,8 +104,12 @@ class DaskEvaluator(Evaluator):
         if self._timeout_s > 0:
             # Chunks queue behind each other; allow every chunk its own limit.
             per_worker = -(-len(futures) // max(1, self.n_workers))
-            limit = self._timeout_s * self._chunk * per_worker + 10.0
-        done, not_done = wait(futures, timeout=limit)
+            limit = 1.5 * self._timeout_s * self._chunk * per_worker + 2.0
+        try:
+            wait(futures, timeout=limit)
+        except TimeoutError:
+            pass  # the futures still pending are handled below
+        not_done = {f for f in futures if not f.done()}
         results: list[ScenarioResult] = []
         stuck_workers: set[str] = set()
         for i, fut in zip(bounds, futures):

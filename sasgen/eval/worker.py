@@ -23,8 +23,12 @@ __all__ = ["get_domain", "evaluate_chunk", "ScenarioTimeout"]
 _DOMAINS: dict[str, Domain] = {}
 
 
-class ScenarioTimeout(Exception):
-    """A scenario ran past the per-scenario wall-clock limit."""
+class ScenarioTimeout(BaseException):
+    """A scenario ran past the per-scenario wall-clock limit.
+
+    A BaseException so that the domain's own ``except Exception`` (crash handling) does not
+    swallow it.
+    """
 
 
 def _key(domain_cfg: dict) -> str:

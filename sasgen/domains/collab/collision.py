@@ -36,7 +36,7 @@ from sasgen.domains.robot.kinematics import ARM_JOINT_NAMES
 __all__ = ["SelfCollisionMonitor", "motion_bounds"]
 
 #: Distance horizon of the queries (m): pairs farther apart report this distance.
-HORIZON = 0.10
+HORIZON = 0.3
 #: Pairs closer than this are decided with MicoArm's exact ``distance=0`` query.
 EXACT_BELOW = 0.005
 #: Safety margin on the motion bound (m).

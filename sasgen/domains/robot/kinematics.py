@@ -14,9 +14,9 @@ from __future__ import annotations
 
 import math
 import os
-from itertools import chain
 from collections.abc import Callable, Sequence
 from importlib import resources
+from itertools import chain
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -454,7 +454,12 @@ class MicoArm:
             for col, v in zip(self._jac_cols, qs):
                 q_all[col] = v
         lin, ang = pybullet.calculateJacobian(
-            self._body, self._ee, (0.0, 0.0, 0.0), q_all, self._zeros, self._zeros,
+            self._body,
+            self._ee,
+            (0.0, 0.0, 0.0),
+            q_all,
+            self._zeros,
+            self._zeros,
             physicsClientId=self._cid,
         )
         n = self._n_movable

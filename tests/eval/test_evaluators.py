@@ -1,0 +1,83 @@
+"""Serial vs Dask evaluation, timeouts and crashes as counted failures."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from conftest import compose_config
+from sasgen.eval import SerialEvaluator
+from sasgen.eval.dask import DaskEvaluator
+from sasgen.run import run
+
+
+def _frame(archive):
+    return pd.DataFrame(archive.data(return_type="pandas")).sort_values("index").reset_index(drop=True)
+
+
+def _hang(self, solution, *, seed, record=False):
+    time.sleep(30)
+
+
+@pytest.fixture(scope="module")
+def teleop_cfg():
+    return compose_config(["domain=teleop"]).domain
+
+
+def test_serial_timeout_is_a_failure(teleop_cfg, monkeypatch):
+    from sasgen.domains.teleop import TeleopDomain
+
+    monkeypatch.setattr(TeleopDomain, "simulate", _hang)
+    ev = SerialEvaluator(domain_cfg=teleop_cfg, timeout_s=0.3)
+    t0 = time.perf_counter()
+    results = ev.evaluate(np.tile(np.array([0.6, 0.05, 0.55, 0.0, 0, 0, 0, 0, 0]), (2, 1)),
+                          np.array([1, 2]))
+    assert time.perf_counter() - t0 < 5
+    assert [r.ok for r in results] == [False, False]
+    assert all(r.reason.startswith("timeout") for r in results)
+
+
+def test_wrong_size_solution_is_a_clear_error(teleop_cfg):
+    ev = SerialEvaluator(domain_cfg=teleop_cfg)
+    with pytest.raises(ValueError, match=r"shape \(9,\)"):
+        ev.evaluate(np.zeros((1, 7)), np.array([0]))
+    res = ev.evaluate(np.full((1, 9), np.nan), np.array([0]))
+    assert not res[0].ok and "non-finite" in res[0].reason
+
+
+def test_dask_matches_local_and_survives_faults(tmp_path):
+    """eval=dask (2-worker LocalCluster) gives the same final archive as eval=local."""
+    common = ["algo=cma_mae", "domain=teleop", "budget=60", "seed=4", "progress=false",
+              "tracking.enabled=false"]
+    local = run(compose_config(common + ["eval=local"]), output_dir=tmp_path / "local")
+    dask = run(compose_config(common + ["eval=dask", "eval.n_workers=2", "eval.chunk_size=3"]),
+               output_dir=tmp_path / "dask")
+    pd.testing.assert_frame_equal(_frame(local.algorithm.final_archive),
+                                  _frame(dask.algorithm.final_archive))
+
+    cfg = compose_config(["domain=teleop"]).domain
+    with DaskEvaluator(domain_cfg=cfg, n_workers=2, chunk_size=2, timeout_s=0.5) as ev:
+        sols = np.tile(np.array([0.6, 0.05, 0.55, 0.0, 0, 0, 0, 0, 0]), (4, 1))
+        serial = SerialEvaluator(domain_cfg=cfg).evaluate(sols, np.arange(4))
+        results = ev.evaluate(sols, np.arange(4))
+        assert [r.objective for r in results] == [r.objective for r in serial]
+
+        def patch_hang():
+            from sasgen.domains.teleop import TeleopDomain
+
+            TeleopDomain.simulate = _hang
+
+        ev.client.run(patch_hang)
+        t0 = time.perf_counter()
+        hung = ev.evaluate(sols, np.arange(4))
+        assert time.perf_counter() - t0 < 20
+        assert all(not r.ok and r.reason.startswith("timeout") for r in hung)
+        # the hung workers were restarted: fresh processes evaluate normally again
+        deadline = time.time() + 30
+        while ev.n_workers < 2 and time.time() < deadline:
+            time.sleep(0.2)
+        again = ev.evaluate(sols, np.arange(4))
+        assert [r.objective for r in again] == [r.objective for r in serial]
