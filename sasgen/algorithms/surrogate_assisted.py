@@ -27,6 +27,7 @@ from sasgen.eval.base import Evaluator
 from sasgen.qd.archives import make_scheduler_archive
 from sasgen.qd.downsample import downsample_elites
 from sasgen.qd.emitters import CountingGradientArborescenceEmitter
+from sasgen.qd.fast import single_blas_thread
 
 __all__ = ["SurrogateAssistedSearch", "surrogate_errors"]
 
@@ -212,6 +213,23 @@ class SurrogateAssistedSearch(SearchAlgorithm):
         scorer = SurrogateScorer(self.model, self.domain)
         scheduler = self._make_scheduler()
         nonfinite = 0
+        with single_blas_thread():
+            nonfinite = self._run_inner(scheduler, scorer)
+        zero = sum(getattr(e, "zero_parent_events", 0) for e in scheduler.emitters)
+        self.totals["zero_parent"] += zero
+        stats = self.surrogate_archive.stats
+        return {
+            "surrogate_archive/num_elites": float(stats.num_elites),
+            "surrogate_archive/coverage": float(stats.coverage),
+            "surrogate_archive/qd_score": float(stats.qd_score),
+            "inner/zero_parent_events": float(zero),
+            "inner/nonfinite_predictions": float(nonfinite),
+            "inner/restarts": float(sum(getattr(e, "restarts", 0) for e in scheduler.emitters)),
+        }
+
+    def _run_inner(self, scheduler: Scheduler, scorer) -> int:
+        """``inner_itrs`` iterations of ask (+ DQD ask) -> surrogate -> tell; returns #non-finite."""
+        nonfinite = 0
         for _ in range(int(self.algo_cfg.inner_itrs)):
             if self.dqd:
                 sols = scheduler.ask_dqd()
@@ -225,17 +243,7 @@ class SurrogateAssistedSearch(SearchAlgorithm):
             obj, meas, nb = self._guard(obj, meas, finite)
             nonfinite += nb
             scheduler.tell(obj, meas)
-        zero = sum(getattr(e, "zero_parent_events", 0) for e in scheduler.emitters)
-        self.totals["zero_parent"] += zero
-        stats = self.surrogate_archive.stats
-        return {
-            "surrogate_archive/num_elites": float(stats.num_elites),
-            "surrogate_archive/coverage": float(stats.coverage),
-            "surrogate_archive/qd_score": float(stats.qd_score),
-            "inner/zero_parent_events": float(zero),
-            "inner/nonfinite_predictions": float(nonfinite),
-            "inner/restarts": float(sum(getattr(e, "restarts", 0) for e in scheduler.emitters)),
-        }
+        return nonfinite
 
     # ------------------------------------------------------------------ artifacts
 

@@ -372,8 +372,8 @@ def evaluate_goal(
 
     The target is the min-V one at the current pose (:func:`select_target`).
     ``Q = C_t(d) + V_t(d′) + C_r(θ) + V_r(θ′)`` with ``(d′, θ′)`` after applying
-    ``user_action`` for τ (:func:`apply_twist`). This is the per-tick hot path, so the pieces
-    are inlined; the helper functions above define the same quantities.
+    ``user_action`` for τ (:func:`apply_twist`; a rotation-free user twist keeps θ′ = θ). The
+    per-tick hot path: plain floats and tuples only.
 
     Args:
         position: Current pose position.

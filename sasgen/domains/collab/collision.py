@@ -160,7 +160,7 @@ class SelfCollisionMonitor:
         if self.every_tick:
             self.queries += len(self.pair_names)
             return arm.self_collision()
-        q = arm.q.tolist()
+        q = list(arm.q.tolist())
         last = self._q_last
         if last is not None:
             acc, rmax = self._acc, self._rho_max

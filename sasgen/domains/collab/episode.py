@@ -142,7 +142,8 @@ def run_episode(
     human_xy: list[tuple[float, float]] = []
     robot_xy: list[tuple[float, float]] = []
     rec: dict[str, list[Any]] = {k: [] for k in (
-        "t", "robot_ee", "human", "robot_state", "human_state", "belief", "human_goal", "robot_q"
+        "t", "robot_ee", "human", "robot_state", "human_state", "belief", "human_goal",
+        "robot_goal", "robot_q",
     )}
     pose = None
     prev_ee = prev_h = None
@@ -266,6 +267,7 @@ def run_episode(
             rec["human_state"].append(int(human.state))
             rec["belief"].append(probs)
             rec["human_goal"].append(cur)
+            rec["robot_goal"].append(-1 if robot.goal is None else robot.goal)
         if clock:
             timers["policy"] += clock() - t0
         # 12. Both done.
@@ -283,6 +285,7 @@ def run_episode(
             "human_state": np.asarray(rec["human_state"], dtype=np.int8),
             "belief": np.asarray(rec["belief"], dtype=np.float64).reshape(-1, n_goals),
             "human_goal": np.asarray(rec["human_goal"], dtype=np.int8),
+            "robot_goal": np.asarray(rec["robot_goal"], dtype=np.int8),
             "robot_q": np.asarray(rec["robot_q"], dtype=np.float64).reshape(-1, 6),
         }
     stats: dict[str, Any] = {"bounded_solves": int(bounded)}

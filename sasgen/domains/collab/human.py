@@ -117,8 +117,7 @@ class CollabHuman:
         state = self.state
         if state is HumanState.MOVE:
             p = self.position
-            target = self.mdp.next_location(p, self.cur_goal, self.rng)
-            v = A.user_bot(p, (float(target[0]), float(target[1])))
+            v = A.user_bot(p, self.mdp.next_location(p, self.cur_goal, self.rng))
             if A.at_goal(p, self.quaternion, self.goals[self.cur_goal], A.QUAT_THRESHOLD_COLLAB):
                 self.state = HumanState.WAITING
                 return v, Status.WAITING  # the arrival-tick command is still returned

@@ -48,6 +48,7 @@ ACTIONS: np.ndarray = np.array(
 )
 #: Whether each move is diagonal (T, F, T, F, T, F, T, F).
 DIAGONAL: np.ndarray = np.array([True, False] * 4)
+_ACTIONS_LIST: list[tuple[int, int]] = [tuple(int(v) for v in a) for a in ACTIONS]
 
 # Cell types.
 EMPTY, OBSTACLE, GOAL, HUMAN = 0, 1, 2, 3
@@ -169,6 +170,15 @@ class HumanMDP:
         self._solve()
         # Cumulative action probabilities for the stochastic mode (softmax(T·Q) per state).
         self._cum_probs: np.ndarray | None = None
+        # Plain Python copies for the per-tick policy query.
+        g = self._grid
+        self._fast = (
+            float(g.dims[0]), float(g.dims[1]), float(g.lo[0]), float(g.lo[1]),
+            float(g.hi[0] - g.lo[0]), float(g.hi[1] - g.lo[1]), float(g.cell[0]), float(g.cell[1]),
+        )
+        self._goal_cells_list = [tuple(int(v) for v in c) for c in self.goal_cells]
+        self._goals_list = [(float(x), float(y)) for x, y in self.goals]
+        self._best_list = self.best_action.tolist()
 
     # ------------------------------------------------------------------ coordinate maps
 
@@ -305,25 +315,30 @@ class HumanMDP:
 
     def next_location(
         self, p: Sequence[float] | np.ndarray, goal: int, rng: np.random.Generator | None = None
-    ) -> np.ndarray:
+    ) -> tuple[float, float]:
         """Next waypoint (x, y) of the human heading to ``goal`` from real position ``p``.
 
         Deterministic (``rng is None``): ``a = argmax_a Q(c, a)``; stochastic: ``a`` sampled from
         ``softmax(T·Q(c, ·))`` with ``rng`` (every call draws). Returns the goal position when the
-        current cell or the next cell is the goal cell, else the centre of ``c + Δ_a``.
+        current cell or the next cell is the goal cell, else the centre of ``c + Δ_a``, as an
+        ``(x, y)`` tuple.
         """
-        c = self.real_to_grid(p)
-        gc = self.goal_cells[goal]
-        if c[0] == gc[0] and c[1] == gc[1]:
-            return self.goals[goal].copy()
+        # Plain-float fast path of real_to_grid / center_of_cell (called every tick).
+        f = self._fast
+        cx = int((f[0] * (p[0] - f[2]) + 1e-6) / f[4])
+        cy = int((f[1] * (p[1] - f[3]) + 1e-6) / f[5])
+        gx, gy = self._goal_cells_list[goal]
+        if cx == gx and cy == gy:
+            return self._goals_list[goal]
         if rng is None:
-            a = int(self.best_action[goal, c[0], c[1]])
+            a = self._best_list[goal][cx][cy]
         else:
-            a = self._sample_action(goal, c, rng)
-        nxt = (c[0] + int(ACTIONS[a, 0]), c[1] + int(ACTIONS[a, 1]))  # no bounds check (§4.4)
-        if nxt[0] == gc[0] and nxt[1] == gc[1]:
-            return self.goals[goal].copy()
-        return self.center_of_cell(nxt)
+            a = self._sample_action(goal, (cx, cy), rng)
+        dx, dy = _ACTIONS_LIST[a]
+        nx, ny = cx + dx, cy + dy  # no bounds check (§4.4)
+        if nx == gx and ny == gy:
+            return self._goals_list[goal]
+        return ((nx + 0.5) * f[6] + f[2], (ny + 0.5) * f[7] + f[3])
 
     def action_probabilities(self, goal: int, c: Sequence[int]) -> np.ndarray:
         """``softmax(T·Q(c, ·))`` of the stochastic mode (8,)."""
@@ -345,7 +360,7 @@ class HumanMDP:
         """Cell-to-cell path of the deterministic policy from ``start`` (for tests/plots)."""
         path = [np.asarray(start, dtype=np.float64)[:2]]
         for _ in range(max_steps):
-            nxt = self.next_location(path[-1], goal)
+            nxt = np.array(self.next_location(path[-1], goal))
             path.append(nxt)
             if np.allclose(nxt, self.goals[goal]):
                 break

@@ -88,6 +88,9 @@ class CollabPolicy:
             k = vals.index(min(vals))
             self._human_rot_v.append(vals[k])
             self._human_rot_c.append(A.cost_rotation(thetas[k]))
+        self._belief_key: tuple[float, ...] | None = None
+        self._belief_qv: tuple[list[float], list[float]] = ([], [])
+        self._valid: dict[tuple[int, ...], list[list[int]]] = {}
         self._ee: tuple[Sequence[float], Sequence[float]] | None = None
         self._robot_eval: list[tuple[float, A.Twist]] | None = None
         self._mapping: list[int] | None = None
@@ -103,6 +106,10 @@ class CollabPolicy:
 
     def update_belief(self, p_h: Sequence[float], u: Sequence[float]) -> None:
         """Belief step with the human values of pose ``p_h`` and action ``u`` (§2.6, §4.6)."""
+        key = (p_h[0], p_h[1], p_h[2], u[0], u[1], u[2])
+        if key == self._belief_key:  # static human (working / waiting / resetting): same Q, V
+            self.predictor.update(*self._belief_qv)
+            return
         tau = A.ACTION_APPLY_TIME
         x, y, z = p_h[0], p_h[1], p_h[2]
         x2, y2, z2 = x + tau * u[0], y + tau * u[1], z + tau * u[2]
@@ -112,6 +119,7 @@ class CollabPolicy:
             d2 = math.sqrt((x2 - gx) ** 2 + (y2 - gy) ** 2 + (z2 - gz) ** 2)
             values.append(A.value_translation(d) + vr)
             q_values.append(A.cost_translation(d) + A.value_translation(d2) + cr + vr)
+        self._belief_key, self._belief_qv = key, (q_values, values)
         self.predictor.update(q_values, values)
 
     @property
@@ -141,16 +149,27 @@ class CollabPolicy:
         """Goal-to-go F(i) for each candidate human goal i (−1: nothing left), §4.6."""
         if self._mapping is None:
             values = [v for v, _ in self._evaluate_robot()]
-            visited = set(self.visited)
             out = []
-            for i in range(self.n_goals):
-                valid = [j for j in range(self.n_goals) if j != i and j not in visited]
+            for i, valid in enumerate(self._feasible_sets()):
                 if valid:
                     out.append(min(valid, key=values.__getitem__))  # ties → lower index
                 else:
-                    out.append(i if i not in visited else -1)
+                    out.append(i if i not in self.visited else -1)
             self._mapping = out
         return self._mapping
+
+    def _feasible_sets(self) -> list[list[int]]:
+        """``{j ≠ i, j not visited}`` per candidate human goal i (cached per visited set)."""
+        key = tuple(self.visited)
+        sets = self._valid.get(key)
+        if sets is None:
+            visited = set(key)
+            sets = [
+                [j for j in range(self.n_goals) if j != i and j not in visited]
+                for i in range(self.n_goals)
+            ]
+            self._valid[key] = sets
+        return sets
 
     def action(self) -> A.Twist:
         """``ξ = Σ_i b_i·a_{F(i)} / Σ_i b_i`` at the current EE pose (no user twist)."""

@@ -5,6 +5,7 @@
     MicoArm
     TwistSolution
     bounded_lstsq
+    scipy_bounded_lstsq
 """
 
 from sasgen.domains.robot.kinematics import (
@@ -15,6 +16,7 @@ from sasgen.domains.robot.kinematics import (
     MicoArm,
     TwistSolution,
     bounded_lstsq,
+    scipy_bounded_lstsq,
     urdf_path,
 )
 
@@ -26,5 +28,6 @@ __all__ = [
     "MicoArm",
     "TwistSolution",
     "bounded_lstsq",
+    "scipy_bounded_lstsq",
     "urdf_path",
 ]

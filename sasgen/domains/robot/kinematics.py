@@ -127,9 +127,10 @@ def bounded_lstsq(
     0 with every variable free (here ``lower ≤ 0 ≤ upper``, so that is 0): each inner step
     solves for the free variables and moves towards that solution until a bound blocks, then
     fixes the blocking variable; an outer step frees the bound variable whose KKT multiplier
-    has the wrong sign. Exact up to rounding (tests compare with SciPy's ``lsq_linear``), and
-    ~10× faster than it on 6×6 problems: a bound is active on ~8 % of teleop ticks (the first
-    ticks near the wrist singularity of q0). Swap solvers by passing ``bounded_solver=`` to
+    has the wrong sign. Exact up to rounding (tests compare with SciPy's ``lsq_linear``) and
+    ~10× faster than it on these 6×6 problems (~60 µs vs ~0.7 ms on captured teleop ticks). A
+    bound is active on ~8 % of teleop ticks (the first ticks, near the wrist singularity of
+    q0). Swap solvers by passing ``bounded_solver=`` to
     :class:`MicoArm` (e.g. :func:`scipy_bounded_lstsq`).
 
     Args:
@@ -208,7 +209,7 @@ def scipy_bounded_lstsq(
 ) -> np.ndarray:
     """The same problem as :func:`bounded_lstsq` solved by SciPy's ``lsq_linear`` (BVLS).
 
-    Reference implementation (tests) and drop-in alternative; ~0.3 ms per call.
+    Reference implementation (tests) and drop-in alternative; ~0.5-0.7 ms per call.
     """
     from scipy.optimize import lsq_linear
 
