@@ -3,24 +3,13 @@
 from __future__ import annotations
 
 import os
-from pathlib import Path
 
 import pytest
-from hydra import compose, initialize_config_dir
-from omegaconf import DictConfig
 
-from sasgen.config import register_configs
-
-CONF_DIR = str(Path(__file__).resolve().parents[1] / "conf")
+from support import compose_config
 
 os.environ.setdefault("MLFLOW_SQLALCHEMYSTORE_POOLCLASS", "NullPool")
-register_configs()
-
-
-def compose_config(overrides: list[str] | None = None) -> DictConfig:
-    """Composes ``conf/config.yaml`` with overrides, as ``python -m sasgen`` would."""
-    with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
-        return compose(config_name="config", overrides=list(overrides or []))
+os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 
 @pytest.fixture(scope="session")

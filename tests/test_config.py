@@ -6,7 +6,7 @@ import pytest
 from hydra.errors import ConfigCompositionException, MissingConfigException
 from omegaconf import OmegaConf
 
-from conftest import compose_config
+from support import compose_config
 from sasgen.config import AlgoKind, ConfigError, DomainKind, validate
 
 ALGOS = ["random", "map_elites", "cma_mae", "sas", "dsas"]

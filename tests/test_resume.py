@@ -13,7 +13,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from conftest import compose_config
+from support import compose_config
 from sasgen.checkpoint import CheckpointError, config_fingerprint, load_checkpoint
 from sasgen.run import run
 

@@ -452,7 +452,11 @@ class MIQPRepair:
 
         positions, polished = self._polish(p, sol_p, assignment, model, half)
         valid, why = check_configuration(
-            positions, regions=self.regions, half_size=half, bounds=self.bounds, allowed=mask,
+            positions,
+            regions=self.regions,
+            half_size=half,
+            bounds=self.bounds,
+            allowed=mask,
             tol=1e-6,
         )
         if not valid:
@@ -485,7 +489,7 @@ class MIQPRepair:
         return model
 
     def _build(self, n: int, mask: np.ndarray, half: np.ndarray, boxes: list[Rect]) -> _Model:
-        from pyscipopt import Model, SCIP_PARAMSETTING, quicksum
+        from pyscipopt import SCIP_PARAMSETTING, Model, quicksum
 
         m = Model("repair")
         m.hideOutput()
@@ -591,8 +595,9 @@ class MIQPRepair:
             return status, None, None, math.nan
         sol = m.getBestSol()
         objective = float(m.getSolObjVal(sol))
-        pos = np.array([[m.getSolVal(sol, model.x[i]), m.getSolVal(sol, model.y[i])]
-                        for i in range(len(p))])
+        pos = np.array(
+            [[m.getSolVal(sol, model.x[i]), m.getSolVal(sol, model.y[i])] for i in range(len(p))]
+        )
         zval = {k: m.getSolVal(sol, v) for k, v in model.z.items()}
         cval = {k: {d: m.getSolVal(sol, v) for d, v in ds.items()} for k, ds in model.c.items()}
         return status, pos, (zval, cval), objective

@@ -6,7 +6,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from conftest import compose_config
+from support import compose_config
 from sasgen.run import run
 from sasgen.tracking import MemorySink
 

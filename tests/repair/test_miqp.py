@@ -63,7 +63,9 @@ def test_overlapping_goals_are_separated(repairer: MIQPRepair) -> None:
     valid, why = check_configuration(res.positions, regions=REGIONS)
     assert valid, why
     assert res.cost > 0.0
-    cheb = [np.max(np.abs(res.positions[i] - res.positions[j])) for i, j in [(0, 1), (0, 2), (1, 2)]]
+    cheb = [
+        np.max(np.abs(res.positions[i] - res.positions[j])) for i, j in [(0, 1), (0, 2), (1, 2)]
+    ]
     assert min(cheb) >= 2 * DEFAULT_HALF_SIZE - 1e-9
 
 

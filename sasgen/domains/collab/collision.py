@@ -73,18 +73,24 @@ def motion_bounds(urdf: str, pairs: Sequence[tuple[str, str]]) -> np.ndarray:
     parent_joint: dict[str, tuple[str, str, float]] = {}  # child -> (joint, parent, ‖origin‖)
     for joint in root.findall("joint"):
         origin = joint.find("origin")
-        xyz = [float(v) for v in (origin.get("xyz", "0 0 0") if origin is not None else "0 0 0")
-               .split()]
+        xyz = [
+            float(v)
+            for v in (origin.get("xyz", "0 0 0") if origin is not None else "0 0 0").split()
+        ]
         parent_joint[joint.find("child").get("link")] = (
-            joint.get("name"), joint.find("parent").get("link"), math.sqrt(sum(v * v for v in xyz))
+            joint.get("name"),
+            joint.find("parent").get("link"),
+            math.sqrt(sum(v * v for v in xyz)),
         )
     radius: dict[str, float] = {}
     for link in root.findall("link"):
         r = 0.0
         for col in link.findall("collision"):
             origin = col.find("origin")
-            xyz = [float(v) for v in (origin.get("xyz", "0 0 0") if origin is not None
-                                      else "0 0 0").split()]
+            xyz = [
+                float(v)
+                for v in (origin.get("xyz", "0 0 0") if origin is not None else "0 0 0").split()
+            ]
             r = max(r, math.sqrt(sum(v * v for v in xyz)) + _shape_radius(col.find("geometry")))
         radius[link.get("name")] = r
 

@@ -65,7 +65,8 @@ def _archive_spec(cfg: Any) -> ArchiveSpec:
 def min_goal_distance(goals_xy: np.ndarray) -> float:
     """Min pairwise 2-D goal distance (``calc_distance_between_objects``, §4.9)."""
     return min(
-        math.dist(goals_xy[i], goals_xy[j]) for i, j in itertools.combinations(range(len(goals_xy)), 2)
+        math.dist(goals_xy[i], goals_xy[j])
+        for i, j in itertools.combinations(range(len(goals_xy)), 2)
     )
 
 
@@ -169,16 +170,18 @@ class CollabDomain(Domain):
             penalty = S.human_penalty(dst, dv, reference=self.human_penalty_reference)
             temperature, vel_coeff = 10.0 ** theta[9], float(theta[10])
             rng = np.random.default_rng(seed)
-            info.update(human_penalty=penalty, inverse_temperature=temperature,
-                        human_vel_coeff=vel_coeff)
+            info.update(
+                human_penalty=penalty, inverse_temperature=temperature, human_vel_coeff=vel_coeff
+            )
 
         repair = self.repairer.repair(S.goal_xy(theta))
         if timers is not None:
             timers["repair"] = timers.get("repair", 0.0) + repair.solve_time_s
         info.update(repair.as_info())
         if not repair.ok:
-            return ScenarioResult.failure(f"repair failed: {repair.reason}", scenario=theta,
-                                          info=info)
+            return ScenarioResult.failure(
+                f"repair failed: {repair.reason}", scenario=theta, info=info
+            )
         repaired = theta.copy()
         repaired[list(S.GOAL_X_INDICES)] = repair.positions[:, 0]
         repaired[list(S.GOAL_Y_INDICES)] = repair.positions[:, 1]
@@ -229,10 +232,12 @@ class CollabDomain(Domain):
         else:
             measures = np.array([ep.robot_path_length, total_wait])
         extra = S.scaled_x(goals_xy[:, 0])
-        occupancy = np.stack([
-            occupancy_grid(ep.human_xy, OCCUPANCY_LO, OCCUPANCY_HI),
-            occupancy_grid(ep.robot_xy, OCCUPANCY_LO, OCCUPANCY_HI),
-        ])
+        occupancy = np.stack(
+            [
+                occupancy_grid(ep.human_xy, OCCUPANCY_LO, OCCUPANCY_HI),
+                occupancy_grid(ep.robot_xy, OCCUPANCY_LO, OCCUPANCY_HI),
+            ]
+        )
         info.update(
             time=ep.time,
             ticks=ep.ticks,

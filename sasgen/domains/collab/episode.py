@@ -135,16 +135,26 @@ def run_episode(
     human_done = robot_done = False
     human_wait = robot_wait = 0.0
     goal_human_pose: list[float] | None = None
-    max_wrong = 0.0
+    max_wrong, log_max_wrong = 0.0, -math.inf
     replans_jl = replans_sc = 0
     bounded = 0
     path_r = path_h = 0.0
     human_xy: list[tuple[float, float]] = []
     robot_xy: list[tuple[float, float]] = []
-    rec: dict[str, list[Any]] = {k: [] for k in (
-        "t", "robot_ee", "human", "robot_state", "human_state", "belief", "human_goal",
-        "robot_goal", "robot_q",
-    )}
+    rec: dict[str, list[Any]] = {
+        k: []
+        for k in (
+            "t",
+            "robot_ee",
+            "human",
+            "robot_state",
+            "human_state",
+            "belief",
+            "human_goal",
+            "robot_goal",
+            "robot_q",
+        )
+    }
     pose = None
     prev_ee = prev_h = None
     timed_out = False
@@ -187,6 +197,8 @@ def run_episode(
             block[g] = False
             human.teleport_to_start()
         elif hs is Status.MOVING:
+            # The only place inference is switched back on: after the human's last permit it
+            # stays off, which is the reference's DEADLOCK → 100 s (module docstring).
             inference_on = True
         if clock:
             t1 = clock()
@@ -253,19 +265,21 @@ def run_episode(
             path_r += math.dist(prev_ee, p_ee)  # includes teleport jumps (reference)
             path_h += math.dist(prev_h, p_h)
         prev_ee, prev_h = p_ee, p_h
-        # 11. Wrong-goal probability with the belief after step 6.
-        probs = predictor.probs
+        # 11. Wrong-goal probability with the belief after step 6 (a belief still on the goal
+        # the human just left gives the reference's STALE-BELIEF SPIKE ≈ 0.99).
+        logs = predictor.log_probs
         cur = human.cur_goal
-        for k in range(n_goals):
-            if k != cur and probs[k] > max_wrong:
-                max_wrong = probs[k]
+        top = max(v for k, v in enumerate(logs) if k != cur)
+        if top > log_max_wrong:
+            max_wrong = math.exp(top)
+            log_max_wrong = top
         if record:
             rec["t"].append(itr * DT)
             rec["robot_ee"].append(p_ee)
             rec["human"].append(p_h)
             rec["robot_state"].append(int(robot.state))
             rec["human_state"].append(int(human.state))
-            rec["belief"].append(probs)
+            rec["belief"].append(predictor.probs)
             rec["human_goal"].append(cur)
             rec["robot_goal"].append(-1 if robot.goal is None else robot.goal)
         if clock:

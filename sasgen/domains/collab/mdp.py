@@ -173,8 +173,14 @@ class HumanMDP:
         # Plain Python copies for the per-tick policy query.
         g = self._grid
         self._fast = (
-            float(g.dims[0]), float(g.dims[1]), float(g.lo[0]), float(g.lo[1]),
-            float(g.hi[0] - g.lo[0]), float(g.hi[1] - g.lo[1]), float(g.cell[0]), float(g.cell[1]),
+            float(g.dims[0]),
+            float(g.dims[1]),
+            float(g.lo[0]),
+            float(g.lo[1]),
+            float(g.hi[0] - g.lo[0]),
+            float(g.hi[1] - g.lo[1]),
+            float(g.cell[0]),
+            float(g.cell[1]),
         )
         self._goal_cells_list = [tuple(int(v) for v in c) for c in self.goal_cells]
         self._goals_list = [(float(x), float(y)) for x, y in self.goals]
@@ -294,7 +300,10 @@ class HumanMDP:
                 iters[active[done]] = k
                 keep = ~done
                 active, rew_a, weight_a, goal_a = (
-                    active[keep], rew_a[keep], weight_a[keep], goal_a[keep]
+                    active[keep],
+                    rew_a[keep],
+                    weight_a[keep],
+                    goal_a[keep],
                 )
                 if len(active) == 0:
                     break

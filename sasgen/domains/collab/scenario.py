@@ -110,7 +110,9 @@ def scaled_x(x: Any) -> Any:
             x >= _SCALED_X_LO, x - _SCALED_X_LO, torch.where(x <= _SCALED_X_HI, x - _SCALED_X_HI, x)
         )
     x = np.asarray(x, dtype=np.float64)
-    return np.where(x >= _SCALED_X_LO, x - _SCALED_X_LO, np.where(x <= _SCALED_X_HI, x - _SCALED_X_HI, x))
+    return np.where(
+        x >= _SCALED_X_LO, x - _SCALED_X_LO, np.where(x <= _SCALED_X_HI, x - _SCALED_X_HI, x)
+    )
 
 
 def region_regularization(solutions: Any, regions: RegionSet = NOMINAL_REGIONS) -> Any:

@@ -1,0 +1,192 @@
+"""Collaboration evaluation throughput on one core, its time split, and the MIQP repair time.
+
+Usage::
+
+    python benchmarks/collab_throughput.py [--n 40] [--measures dist_gp|path_overlap]
+        [--human] [--sample uniform|cma] [--schedule bounded|every_tick] [--seed 0]
+
+Pins the process to one CPU core and BLAS to one thread, then
+
+1. evaluates ``--n`` scenarios (``uniform``: :meth:`CollabDomain.sample_uniform`; ``cma``: the
+   CMA-MAE start distribution x0 = 0, σ = 1, every scenario needs a real MIQP repair) and
+   prints scenarios per second (wall and CPU), ticks per episode and µs per tick;
+2. re-runs a subset with the domain's built-in timers (``profile_timers``) and prints the
+   split: MIQP repair, MDP value iteration, kinematics (FK, Jacobian, twist → q̇), policy
+   (belief, goal-to-go mapping, twist, state machines, bookkeeping), human (MDP policy,
+   motion), self collision, and the rest;
+3. times ``--repairs`` MIQP repairs of CMA-style random goal sets (the one-time SCIP
+   initialisation of the first solve excluded) and prints the median and percentiles.
+"""
+
+from __future__ import annotations
+
+import os
+
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import argparse  # noqa: E402
+import time  # noqa: E402
+
+import numpy as np  # noqa: E402
+from omegaconf import OmegaConf  # noqa: E402
+
+from sasgen.config import DomainConfig  # noqa: E402
+from sasgen.domains.collab import CollabDomain  # noqa: E402
+from sasgen.repair import MIQPRepair, collab_regions  # noqa: E402
+
+# Paper settings (conf/domain/collab1.yaml, collab2.yaml, collab1_human.yaml).
+COLLAB1_VALUES = {
+    "name": "collab1",
+    "kind": "collab",
+    "solution_dim": 9,
+    "x0": [0.0] * 9,
+    "sigma0": 1.0,
+    "map_elites": {"x0": [0.0, 0.6, 0.05] * 3, "sigma": [0.1], "batch_size": 30},
+    "final_archive": {"dims": [27, 65], "ranges": [[0.05, 0.32], [0.35, 1.0]]},
+    "search_archive": {
+        "dims": [27, 65, 2, 2, 2],
+        "ranges": [[0.05, 0.32], [0.35, 1.0]] + [[-0.16, 0.16]] * 3,
+        "learning_rate": 0.1,
+        "threshold_min": 0.0,
+    },
+    "downsample_dims": [9, 13, 1, 1, 1],
+    "objective_norm": 100.0,
+    "objective_range": [0.0, 100.0],
+    "reg_coeff": 1.0,
+    "occupancy_channels": 2,
+    "collab": {"measures": "dist_gp", "objective": "time", "human_search": False},
+}
+
+
+def build(*, measures: str, human: bool, schedule: str) -> CollabDomain:
+    values = OmegaConf.create(COLLAB1_VALUES)
+    values.collab.measures = measures
+    values.collab.collision_schedule = schedule
+    if measures == "path_overlap":
+        values.final_archive = {"dims": [20, 50], "ranges": [[1.0, 5.0], [0.0, 5.0]]}
+        values.search_archive.dims = [20, 50, 2, 2, 2]
+        values.search_archive.ranges = [[1.0, 5.0], [0.0, 5.0]] + [[-0.16, 0.16]] * 3
+        values.downsample_dims = [10, 25, 1, 1, 1]
+    if human:
+        values.solution_dim = 11
+        values.x0 = [0.0] * 9 + [3.0, 1.0]
+        values.map_elites.x0 = [0.0, 0.6, 0.05] * 3 + [3.0, 1.0]
+        values.collab.human_search = True
+    return CollabDomain(cfg=OmegaConf.merge(OmegaConf.structured(DomainConfig), values))
+
+
+def solutions(domain: CollabDomain, sample: str, n: int, rng: np.random.Generator) -> np.ndarray:
+    if sample == "uniform":
+        return domain.sample_uniform(rng, n)
+    sols = domain.x0 + domain.sigma0 * rng.normal(size=(n, domain.solution_dim))
+    if domain.human_search:
+        sols[:, 9:] = domain.x0[9:] + 0.3 * rng.normal(size=(n, 2))
+    return sols
+
+
+def pin_one_core() -> str:
+    try:
+        core = min(os.sched_getaffinity(0))
+        os.sched_setaffinity(0, {core})
+        return f"pinned to core {core}"
+    except (AttributeError, OSError):
+        return "not pinned (no sched_setaffinity)"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--n", type=int, default=40, help="scenarios in the throughput pass")
+    parser.add_argument("--profile-n", type=int, default=20, help="scenarios in the split pass")
+    parser.add_argument("--repairs", type=int, default=300, help="MIQP repairs to time")
+    parser.add_argument("--measures", default="dist_gp", choices=["dist_gp", "path_overlap"])
+    parser.add_argument("--human", action="store_true", help="human-policy-search variant")
+    parser.add_argument("--sample", default="uniform", choices=["uniform", "cma"])
+    parser.add_argument("--schedule", default="bounded", choices=["bounded", "every_tick"])
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args()
+
+    print(f"collab throughput: {pin_one_core()}, BLAS threads 1")
+    domain = build(measures=args.measures, human=args.human, schedule=args.schedule)
+    rng = np.random.default_rng(args.seed)
+    warm = domain.evaluate(solutions(domain, args.sample, 1, rng)[0], seed=0)  # SCIP init, URDF
+    del warm
+
+    # 1. Throughput.
+    sols = solutions(domain, args.sample, args.n, rng)
+    wall0, cpu0 = time.perf_counter(), time.process_time()
+    results = [domain.evaluate(s, seed=i) for i, s in enumerate(sols)]
+    wall, cpu = time.perf_counter() - wall0, time.process_time() - cpu0
+    ok = [r for r in results if r.ok]
+    ticks = sum(r.info["ticks"] for r in ok)
+    print(
+        f"\n[1] {args.n} scenarios ({args.sample}, {args.measures}"
+        f"{', human search' if args.human else ''}, collision schedule {args.schedule})"
+    )
+    print(f"    {args.n / wall:6.2f} scenarios/s wall   {args.n / cpu:6.2f} scenarios/s CPU")
+    print(
+        f"    failed {len(results) - len(ok)}  "
+        f"({sorted({r.reason.split(':')[0] for r in results if not r.ok})})"
+    )
+    if ok:
+        print(
+            f"    mean ticks {ticks / len(ok):.0f}   {1e6 * cpu / max(ticks, 1):.1f} µs CPU per "
+            f"tick   mean T {np.mean([r.objective for r in ok]):.1f} s   replans/episode "
+            f"{np.mean([r.info['replans'] for r in ok]):.2f}"
+        )
+        q = sum(r.info.get("collision_pair_queries", 0) for r in ok)
+        c = sum(r.info.get("collision_checks", 0) for r in ok)
+        print(
+            f"    self-collision: {c / len(ok):.0f} checks/episode, {q / max(c, 1):.2f} pair "
+            "queries per check (14 pairs)"
+        )
+
+    # 2. Time split.
+    domain.profile_timers = {}
+    sub = sols[: args.profile_n]
+    wall0 = time.perf_counter()
+    for i, s in enumerate(sub):
+        domain.evaluate(s, seed=i)
+    total = time.perf_counter() - wall0
+    timers, domain.profile_timers = domain.profile_timers, None
+    print(f"\n[2] time split over {len(sub)} scenarios (wall, ms per scenario; timers included)")
+    parts = ["repair", "mdp", "kinematics", "policy", "human", "self_collision"]
+    labels = {
+        "repair": "MIQP repair",
+        "mdp": "MDP value iteration",
+        "kinematics": "kinematics (FK, Jacobian, q̇)",
+        "policy": "policy + state machines",
+        "human": "human policy + motion",
+        "self_collision": "self collision",
+    }
+    accounted = 0.0
+    for key in parts:
+        v = timers.get(key, 0.0)
+        accounted += v
+        print(f"    {labels[key]:32s} {1e3 * v / len(sub):7.1f} ms  {100 * v / total:5.1f} %")
+    rest = total - accounted
+    print(
+        f"    {'rest (loop, occupancy, result)':32s} {1e3 * rest / len(sub):7.1f} ms  "
+        f"{100 * rest / total:5.1f} %"
+    )
+    print(f"    {'total':32s} {1e3 * total / len(sub):7.1f} ms")
+
+    # 3. MIQP repair time.
+    rep = MIQPRepair(regions=collab_regions())
+    rep.repair(np.zeros((3, 2)))  # one-time SCIP initialisation
+    goal_sets = [rng.normal(size=(3, 2)) for _ in range(args.repairs)]
+    times, statuses = [], {}
+    for g in goal_sets:
+        r = rep.repair(g)
+        times.append(r.solve_time_s)
+        statuses[r.status] = statuses.get(r.status, 0) + 1
+    t = 1e3 * np.array(times)
+    print(
+        f"\n[3] MIQP repair of {args.repairs} CMA-style goal sets (x0 = 0, σ = 1): median "
+        f"{np.median(t):.2f} ms, p90 {np.percentile(t, 90):.2f} ms, max {t.max():.2f} ms; "
+        f"statuses {statuses}"
+    )
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,221 @@
+"""Typed settings of the report commands and their ``key=value`` command-line parser.
+
+The three commands (``python -m sasgen.report``, ``python -m sasgen.report.surrogate_table``,
+``python -m sasgen.report.replay``) take Hydra-style ``key=value`` arguments. They are not Hydra
+apps: Hydra would treat ``experiment=<name>`` as the ``conf/experiment/`` config group of the
+main app and rejects comma values such as ``cell=3,40`` outside multirun. Instead each command
+has a structured schema (a dataclass, as in :mod:`sasgen.config`), its defaults are read from the
+matching section of ``conf/report.yaml`` when that file exists, and the arguments are merged on
+top with OmegaConf: a mistyped key or a wrong-typed value fails with a message naming the key.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import sys
+import typing
+from pathlib import Path
+from typing import Any, List, Optional, TypeVar
+
+from omegaconf import DictConfig, OmegaConf
+from omegaconf.errors import OmegaConfBaseException
+
+__all__ = [
+    "CONF_FILE",
+    "GifConfig",
+    "ReplayConfig",
+    "ReportConfig",
+    "SurrogateTableConfig",
+    "UsageError",
+    "parse_args",
+]
+
+#: Defaults file of the report commands (one section per command).
+CONF_FILE = Path(__file__).resolve().parents[2] / "conf" / "report.yaml"
+
+T = TypeVar("T")
+
+
+class UsageError(ValueError):
+    """A bad command line (unknown key, wrong type, missing required value)."""
+
+
+@dataclasses.dataclass
+class ReportConfig:
+    """``python -m sasgen.report``: tables, curves, heatmaps and tests of an MLflow experiment.
+
+    Attributes:
+        experiment: MLflow experiment name; several comma-separated names pool their runs (the
+            report run is logged to the first).
+        tracking_uri: MLflow tracking URI.
+        out: Output folder (default ``reports/<first experiment>``).
+        domains: Only these domains (empty: all), in this order.
+        algos: Only these algorithms (empty: all), in this order.
+        group_by: Extra run params that split groups, e.g. ``[domain.reg_coeff]`` (G.3).
+        grid_points: Points of the common evaluation grid of the curves.
+        heatmap_run: Which run of a group shows its archive: ``first_seed`` or ``best``.
+        heatmap_scale: Shared colour scale per domain: ``range`` (the domain's objective range)
+            or ``data`` (min/max over the plotted archives).
+        alpha: Significance level marked in the test table.
+        log_to_mlflow: Also log everything as artifacts of a new ``report`` run.
+    """
+
+    experiment: str = "???"
+    tracking_uri: str = "sqlite:///mlflow.db"
+    out: Optional[str] = None
+    domains: List[str] = dataclasses.field(default_factory=list)
+    algos: List[str] = dataclasses.field(default_factory=list)
+    group_by: List[str] = dataclasses.field(default_factory=list)
+    grid_points: int = 200
+    heatmap_run: str = "first_seed"
+    heatmap_scale: str = "range"
+    alpha: float = 0.05
+    log_to_mlflow: bool = True
+
+
+@dataclasses.dataclass
+class SurrogateTableConfig:
+    """``python -m sasgen.report.surrogate_table``: cross-run surrogate errors (paper Table 1).
+
+    Attributes:
+        experiment: MLflow experiment name(s), comma-separated.
+        tracking_uri: MLflow tracking URI.
+        out: Output folder (default ``reports/<first experiment>``).
+        domains: Only these domains (empty: all).
+        algos: Only these algorithms (empty: every algorithm whose runs have a surrogate).
+        group_by: Extra run params that split groups.
+        device: Torch device of the predictions (``cpu``, ``cuda``, ``auto``).
+        batch_size: Prediction batch size (DSAGE's ``prediction_plots.py`` used 1000).
+        log_to_mlflow: Also log the tables as artifacts of a new ``report`` run.
+    """
+
+    experiment: str = "???"
+    tracking_uri: str = "sqlite:///mlflow.db"
+    out: Optional[str] = None
+    domains: List[str] = dataclasses.field(default_factory=list)
+    algos: List[str] = dataclasses.field(default_factory=list)
+    group_by: List[str] = dataclasses.field(default_factory=list)
+    device: str = "cpu"
+    batch_size: int = 1000
+    log_to_mlflow: bool = True
+
+
+@dataclasses.dataclass
+class GifConfig:
+    """PyBullet TinyRenderer animation of a replay.
+
+    Attributes:
+        enabled: Render the GIF at all.
+        frames: Frames sampled uniformly over the episode (plus the last tick).
+        fps: Playback frame rate.
+        width: Image width in pixels.
+        height: Image height in pixels.
+        trail: EE trail markers shown in the scene.
+    """
+
+    enabled: bool = True
+    frames: int = 60
+    fps: int = 10
+    width: int = 480
+    height: int = 360
+    trail: int = 40
+
+
+@dataclasses.dataclass
+class ReplayConfig:
+    """``python -m sasgen.report.replay``: re-simulate and render one archived elite.
+
+    Attributes:
+        run_id: MLflow run id of the run whose final archive holds the elite.
+        tracking_uri: MLflow tracking URI.
+        out: Output folder (default ``reports/replay/<run_id>/<pick>``).
+        best: Pick the elite with the best objective (the default when nothing else is given).
+        cell: Pick the elite of this final-archive cell, ``"i,j"`` (grid indices).
+        measures: Pick the elite nearest to this measure vector, ``"m1,m2"`` (distance in units
+            of each measure's archive range).
+        log_to_mlflow: Log the figures under ``replay/`` of the replayed run.
+        gif: The animation settings.
+    """
+
+    run_id: str = "???"
+    tracking_uri: str = "sqlite:///mlflow.db"
+    out: Optional[str] = None
+    best: bool = False
+    cell: Optional[str] = None
+    measures: Optional[str] = None
+    log_to_mlflow: bool = True
+    gif: GifConfig = dataclasses.field(default_factory=GifConfig)
+
+
+def _string_fields(schema: type) -> set[str]:
+    """Top-level fields typed ``str`` / ``Optional[str]`` (their values are kept verbatim)."""
+    hints = typing.get_type_hints(schema)
+    out = set()
+    for f in dataclasses.fields(schema):
+        tp = hints[f.name]
+        if tp is str or (typing.get_origin(tp) is typing.Union and str in typing.get_args(tp)):
+            out.add(f.name)
+    return out
+
+
+def parse_args(
+    schema: type[T], section: str, argv: list[str] | None = None, *, flags: tuple[str, ...] = ()
+) -> DictConfig:
+    """Builds a command's config: schema defaults < ``conf/report.yaml`` section < arguments.
+
+    Args:
+        schema: The command's dataclass.
+        section: Its section of ``conf/report.yaml``.
+        argv: ``key=value`` tokens (default ``sys.argv[1:]``). Values of string fields are kept
+            verbatim (a run id is never read as a number); others are parsed as YAML.
+        flags: Bare tokens accepted as ``<flag>=true`` (e.g. ``best``).
+
+    Returns:
+        A struct-mode DictConfig typed by ``schema`` with every required value set.
+
+    Raises:
+        UsageError: On an unknown key, a wrong-typed value or a missing required value.
+    """
+    argv = list(sys.argv[1:] if argv is None else argv)
+    cfg = OmegaConf.structured(schema)
+    try:
+        if CONF_FILE.is_file():
+            defaults = OmegaConf.load(CONF_FILE)
+            if section in defaults:
+                cfg = OmegaConf.merge(cfg, defaults[section])
+        strings = _string_fields(schema)
+        for token in argv:
+            if "=" not in token:
+                if token in flags:
+                    token = f"{token}=true"
+                else:
+                    raise UsageError(f"expected key=value, got {token!r}")
+            key, value = token.split("=", 1)
+            key = key.lstrip("+")
+            if key in strings:
+                OmegaConf.update(cfg, key, value if value not in ("", "null") else None,
+                                 merge=False)
+            else:
+                cfg = OmegaConf.merge(cfg, OmegaConf.from_dotlist([f"{key}={value}"]))
+    except OmegaConfBaseException as exc:
+        raise UsageError(f"bad argument: {exc}".splitlines()[0]) from exc
+    missing = [k for k in OmegaConf.missing_keys(cfg)]
+    if missing:
+        raise UsageError(f"missing required argument(s): {', '.join(sorted(missing))} "
+                         f"(e.g. {sorted(missing)[0]}=...)")
+    OmegaConf.set_struct(cfg, True)
+    return cfg
+
+
+def usage(schema: type, command: str) -> str:
+    """A short help text listing the keys and defaults of ``schema``."""
+    lines = [f"usage: {command} key=value ...", ""]
+    cfg = OmegaConf.to_container(OmegaConf.structured(schema))
+    for key, value in cfg.items():
+        lines.append(f"  {key}={value}")
+    return "\n".join(lines)
+
+
+def experiments_of(cfg: Any) -> list[str]:
+    """The experiment names of a comma-separated ``experiment`` value."""
+    return [e.strip() for e in str(cfg.experiment).split(",") if e.strip()]

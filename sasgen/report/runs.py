@@ -1,0 +1,272 @@
+"""Reading experiment runs back from MLflow: finished job runs, their groups, histories, artifacts.
+
+A *job run* is what ``sasgen.run.run`` leaves in MLflow: tags ``algo``, ``domain``, ``seed``,
+params = the flattened composed config, metrics per outer iteration. Sweep parents (tag
+``sweep=true`` or referenced as ``mlflow.parentRunId``) and report runs (tag
+``sasgen.report=true``) are not job runs.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+import tempfile
+from collections.abc import Iterable, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+__all__ = [
+    "ALGO_LABELS",
+    "ALGO_ORDER",
+    "DOMAIN_LABELS",
+    "DOMAIN_ORDER",
+    "REPORT_TAG",
+    "Group",
+    "RunRecord",
+    "client_for",
+    "download_artifact",
+    "fetch_runs",
+    "group_runs",
+    "metric_history",
+]
+
+#: Tag that marks the runs written by the report commands (never read back as job runs).
+REPORT_TAG = "sasgen.report"
+
+ALGO_ORDER = ("dsas", "sas", "cma_mae", "map_elites", "random")
+ALGO_LABELS = {"dsas": "DSAS", "sas": "SAS", "cma_mae": "CMA-MAE", "map_elites": "MAP-Elites",
+               "random": "Random Search"}
+DOMAIN_ORDER = ("teleop", "teleop_blend", "collab1", "collab2", "collab1_human")
+DOMAIN_LABELS = {"teleop": "Shared control teleoperation", "teleop_blend": "Teleoperation (blending)",
+                 "collab1": "Collaboration I", "collab2": "Collaboration II",
+                 "collab1_human": "Collaboration I (human search)"}
+
+
+def client_for(uri: str):
+    """An ``MlflowClient`` for ``uri`` (sqlite stores get SQLAlchemy's NullPool)."""
+    import warnings
+
+    warnings.filterwarnings("ignore", message=".*noload.*")
+    if uri.startswith("sqlite:"):
+        os.environ.setdefault("MLFLOW_SQLALCHEMYSTORE_POOLCLASS", "NullPool")
+    from mlflow.tracking import MlflowClient
+
+    return MlflowClient(tracking_uri=uri)
+
+
+def _parse_param(text: str) -> Any:
+    if text == "None":
+        return None
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError:
+        return text
+
+
+@dataclasses.dataclass
+class RunRecord:
+    """One finished job run as the report sees it.
+
+    Attributes:
+        run_id: MLflow run id.
+        experiment_id: Its MLflow experiment.
+        name: Run name.
+        algo: ``algo`` tag.
+        domain: ``domain`` tag.
+        seed: ``seed`` tag.
+        params: Raw MLflow params (strings).
+        metrics: Final (last-step) value of every metric.
+        tags: All tags.
+        label: Group label (the algorithm, plus any ``group_by`` params).
+    """
+
+    run_id: str
+    experiment_id: str
+    name: str
+    algo: str
+    domain: str
+    seed: int
+    params: dict[str, str]
+    metrics: dict[str, float]
+    tags: dict[str, str]
+    label: str = ""
+
+    def param(self, key: str, default: Any = None) -> Any:
+        """A param parsed back to its YAML value (``"[25, 100]"`` -> ``[25, 100]``)."""
+        if key not in self.params:
+            return default
+        return _parse_param(self.params[key])
+
+    @property
+    def cells(self) -> int:
+        """Cells of the final archive (product of ``domain.final_archive.dims``)."""
+        dims = self.param("domain.final_archive.dims")
+        if not dims:
+            raise KeyError(f"run {self.run_id} has no param domain.final_archive.dims")
+        return int(np.prod([int(d) for d in dims]))
+
+    @property
+    def objective_range(self) -> tuple[float, float]:
+        """``domain.objective_range`` of the run's config."""
+        lo, hi = self.param("domain.objective_range")
+        return float(lo), float(hi)
+
+    def final(self, key: str) -> float:
+        """Final value of a metric (nan when never logged)."""
+        return float(self.metrics.get(key, math.nan))
+
+
+@dataclasses.dataclass
+class Group:
+    """The runs of one algorithm (label) in one domain, sorted by seed."""
+
+    domain: str
+    label: str
+    algo: str
+    runs: list[RunRecord]
+
+    @property
+    def seeds(self) -> list[int]:
+        return [r.seed for r in self.runs]
+
+    def values(self, key: str) -> np.ndarray:
+        """Final values of a metric over the runs (seed order)."""
+        return np.array([r.final(key) for r in self.runs], dtype=np.float64)
+
+
+def _experiment_ids(client, names: Sequence[str]) -> dict[str, str]:
+    ids = {}
+    for name in names:
+        exp = client.get_experiment_by_name(name)
+        if exp is None:
+            known = sorted(e.name for e in client.search_experiments())
+            raise LookupError(f"no MLflow experiment named {name!r} (known: {known})")
+        ids[name] = exp.experiment_id
+    return ids
+
+
+def _search_all(client, experiment_ids: list[str], filter_string: str = "") -> list:
+    runs, token = [], None
+    while True:
+        page = client.search_runs(experiment_ids, filter_string=filter_string,
+                                  max_results=1000, page_token=token)
+        runs.extend(page)
+        token = page.token
+        if not token:
+            return runs
+
+
+def _label(algo: str, params: dict[str, str], group_by: Sequence[str]) -> str:
+    if not group_by:
+        return algo
+    extra = ", ".join(f"{k.split('.')[-1]}={params.get(k, '?')}" for k in group_by)
+    return f"{algo} ({extra})"
+
+
+def fetch_runs(
+    client,
+    experiments: Sequence[str],
+    *,
+    domains: Sequence[str] = (),
+    algos: Sequence[str] = (),
+    group_by: Sequence[str] = (),
+) -> list[RunRecord]:
+    """The FINISHED job runs of the experiments (no sweep parents, no report runs).
+
+    Args:
+        client: An ``MlflowClient``.
+        experiments: Experiment names.
+        domains: Keep only these domains (empty: all).
+        algos: Keep only these algorithms (empty: all).
+        group_by: Params appended to each run's group label.
+
+    Raises:
+        LookupError: When an experiment does not exist.
+    """
+    ids = list(_experiment_ids(client, experiments).values())
+    every = _search_all(client, ids)
+    parents = {r.data.tags.get("mlflow.parentRunId") for r in every} - {None}
+    out: list[RunRecord] = []
+    for r in every:
+        tags = r.data.tags
+        if r.info.status != "FINISHED" or r.info.run_id in parents:
+            continue
+        if tags.get("sweep") == "true" or tags.get(REPORT_TAG) == "true":
+            continue
+        algo, domain = tags.get("algo"), tags.get("domain")
+        if not algo or not domain:
+            continue
+        if (domains and domain not in domains) or (algos and algo not in algos):
+            continue
+        seed = tags.get("seed", r.data.params.get("seed", "0"))
+        out.append(RunRecord(
+            run_id=r.info.run_id, experiment_id=r.info.experiment_id,
+            name=r.info.run_name or "", algo=algo, domain=domain, seed=int(seed),
+            params=dict(r.data.params), metrics=dict(r.data.metrics), tags=dict(tags),
+            label=_label(algo, r.data.params, group_by),
+        ))
+    return out
+
+
+def _order(values: Iterable[str], preferred: Sequence[str], explicit: Sequence[str]) -> list[str]:
+    values = set(values)
+    if explicit:
+        return [v for v in explicit if v in values]
+    first = [v for v in preferred if v in values]
+    return first + sorted(values - set(first))
+
+
+def group_runs(
+    runs: Sequence[RunRecord], *, domains: Sequence[str] = (), algos: Sequence[str] = ()
+) -> list[Group]:
+    """Groups runs by (domain, label), in the paper's domain and algorithm order.
+
+    Args:
+        runs: Job runs.
+        domains: Explicit domain order (default: :data:`DOMAIN_ORDER`, then alphabetical).
+        algos: Explicit algorithm order (default: :data:`ALGO_ORDER`, then alphabetical).
+    """
+    groups: list[Group] = []
+    for domain in _order((r.domain for r in runs), DOMAIN_ORDER, domains):
+        in_domain = [r for r in runs if r.domain == domain]
+        for algo in _order((r.algo for r in in_domain), ALGO_ORDER, algos):
+            labels = sorted({r.label for r in in_domain if r.algo == algo})
+            for label in labels:
+                members = sorted((r for r in in_domain if r.label == label),
+                                 key=lambda r: (r.seed, r.run_id))
+                groups.append(Group(domain=domain, label=label, algo=algo, runs=members))
+    return groups
+
+
+def metric_history(client, run_id: str, key: str) -> dict[int, float]:
+    """``{step: value}`` of one metric (the last value logged at a step wins)."""
+    hist = sorted(client.get_metric_history(run_id, key), key=lambda m: (m.step, m.timestamp))
+    return {int(m.step): float(m.value) for m in hist}
+
+
+def download_artifact(client, run_id: str, path: str, dst: str | os.PathLike | None = None) -> Path:
+    """Downloads one artifact of a run and returns its local path.
+
+    Args:
+        client: An ``MlflowClient``.
+        run_id: The run.
+        path: Artifact path, e.g. ``archive/final_archive.parquet``.
+        dst: Local folder (default: a new temporary folder).
+
+    Raises:
+        FileNotFoundError: When the run has no such artifact.
+    """
+    dst = Path(dst) if dst is not None else Path(tempfile.mkdtemp(prefix="sasgen-report-"))
+    dst.mkdir(parents=True, exist_ok=True)
+    try:
+        local = client.download_artifacts(run_id, path, str(dst))
+    except Exception as exc:  # noqa: BLE001 - MLflow raises several types for a missing file
+        raise FileNotFoundError(f"run {run_id} has no artifact {path!r}: {exc}") from exc
+    local = Path(local)
+    if not local.exists():
+        raise FileNotFoundError(f"run {run_id} has no artifact {path!r}")
+    return local

@@ -1,0 +1,285 @@
+"""Report tables: QD-score (paper Table 2/3), significance tests, logged surrogate errors.
+
+Each builder returns a long-format ``pandas.DataFrame`` (one row per group or pair; written as
+CSV) and :func:`markdown_table` renders the Markdown versions.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+import pandas as pd
+
+from sasgen.report.runs import ALGO_LABELS, DOMAIN_LABELS, Group
+from sasgen.report.stats import holm, mean_se, welch
+
+__all__ = [
+    "SURROGATE_METRICS",
+    "fmt_mean_se",
+    "logged_surrogate_table",
+    "markdown_table",
+    "qd_markdown",
+    "qd_table",
+    "significance_markdown",
+    "significance_table",
+    "surrogate_markdown",
+]
+
+#: Final-archive metrics of the QD table: (metric key, column prefix).
+_QD_METRICS = (
+    ("archive/qd_score", "qd"),
+    ("archive/coverage", "coverage"),
+    ("archive/obj_max", "obj_max"),
+    ("archive/num_elites", "num_elites"),
+    ("evals/total", "evals"),
+)
+
+
+def label_of(label: str) -> str:
+    """Display name of a group label (``cma_mae (reg_coeff=0.0)`` -> ``CMA-MAE (reg_coeff=0.0)``)."""
+    algo, _, rest = label.partition(" ")
+    return f"{ALGO_LABELS.get(algo, algo)} {rest}".strip()
+
+
+def domain_of(domain: str) -> str:
+    return DOMAIN_LABELS.get(domain, domain)
+
+
+def fmt_mean_se(mean: float, se: float, digits: int = 2) -> str:
+    """``"12.34 ± 0.56"``; ``"12.34"`` without a standard error, ``"–"`` without a mean."""
+    if not math.isfinite(mean):
+        return "–"
+    if not math.isfinite(se):
+        return f"{mean:.{digits}f}"
+    return f"{mean:.{digits}f} ± {se:.{digits}f}"
+
+
+def markdown_table(headers: Sequence[str], rows: Sequence[Sequence[object]]) -> str:
+    """A GitHub-flavoured Markdown table (``|`` in cells is escaped)."""
+    def cell(v: object) -> str:
+        return str(v).replace("|", "\\|").replace("\n", " ")
+
+    lines = ["| " + " | ".join(cell(h) for h in headers) + " |",
+             "|" + "|".join("---" for _ in headers) + "|"]
+    lines += ["| " + " | ".join(cell(v) for v in row) + " |" for row in rows]
+    return "\n".join(lines) + "\n"
+
+
+# ---------------------------------------------------------------------------------- QD-score
+
+
+def _normalized(group: Group) -> np.ndarray:
+    out = []
+    for r in group.runs:
+        lo, hi = r.objective_range
+        out.append(r.final("archive/qd_score") / (r.cells * (hi - lo)))
+    return np.array(out)
+
+
+def qd_table(groups: Sequence[Group]) -> pd.DataFrame:
+    """Final QD-score, normalized QD-score, coverage and best objective per group.
+
+    Normalized QD-score = QD / (cells · (max_obj − min_obj)) with the cells and the objective
+    range of each run's config (`search.md` §8). Mean ± standard error over seeds.
+    """
+    rows = []
+    for g in groups:
+        first = g.runs[0]
+        lo, hi = first.objective_range
+        row: dict[str, object] = {
+            "domain": g.domain, "algo": g.algo, "label": g.label, "n": len(g.runs),
+            "seeds": " ".join(str(s) for s in g.seeds),
+        }
+        for key, prefix in _QD_METRICS:
+            m, se, _ = mean_se(g.values(key))
+            row[f"{prefix}_mean"], row[f"{prefix}_se"] = m, se
+        m, se, _ = mean_se(_normalized(g))
+        row["norm_qd_mean"], row["norm_qd_se"] = m, se
+        row.update(cells=first.cells, obj_min=lo, obj_max=hi,
+                   run_ids=" ".join(r.run_id for r in g.runs))
+        rows.append(row)
+    cols = ["domain", "algo", "label", "n", "seeds", "qd_mean", "qd_se", "norm_qd_mean",
+            "norm_qd_se", "coverage_mean", "coverage_se", "obj_max_mean", "obj_max_se",
+            "num_elites_mean", "num_elites_se", "evals_mean", "evals_se", "cells", "obj_min",
+            "obj_max", "run_ids"]
+    return pd.DataFrame(rows, columns=cols)
+
+
+def _pivot(df: pd.DataFrame, mean: str, se: str, digits: int, with_n: bool) -> str:
+    domains = list(dict.fromkeys(df["domain"]))
+    labels = list(dict.fromkeys(df["label"]))
+    rows = []
+    for label in labels:
+        row: list[object] = [label_of(label)]
+        for d in domains:
+            hit = df[(df["label"] == label) & (df["domain"] == d)]
+            if hit.empty:
+                row.append("–")
+                continue
+            h = hit.iloc[0]
+            text = fmt_mean_se(float(h[mean]), float(h[se]), digits)
+            row.append(f"{text} (n={int(h['n'])})" if with_n else text)
+        rows.append(row)
+    return markdown_table(["Algorithm"] + [domain_of(d) for d in domains], rows)
+
+
+def qd_markdown(df: pd.DataFrame, *, experiment: str) -> str:
+    """Markdown of :func:`qd_table`: the Table 2-style pivot, the normalized pivot, all columns."""
+    parts = [
+        f"# QD-score at the end of the runs ({experiment})\n",
+        "Mean ± standard error over seeds (n = runs). QD-score = sum of the objectives of the "
+        "final-archive elites (offset 0). Normalized QD-score = QD / (cells · (max_obj − "
+        "min_obj)), cells and objective range from each run's config.\n",
+        "## QD-score (paper Table 2 / 3)\n",
+        _pivot(df, "qd_mean", "qd_se", 2, True),
+        "\n## Normalized QD-score\n",
+        _pivot(df, "norm_qd_mean", "norm_qd_se", 4, False),
+        "\n## All final metrics\n",
+    ]
+    rows = []
+    for _, r in df.iterrows():
+        rows.append([
+            domain_of(r["domain"]), label_of(r["label"]), int(r["n"]), r["seeds"],
+            fmt_mean_se(r["qd_mean"], r["qd_se"], 2),
+            fmt_mean_se(r["norm_qd_mean"], r["norm_qd_se"], 4),
+            fmt_mean_se(r["coverage_mean"], r["coverage_se"], 4),
+            fmt_mean_se(r["obj_max_mean"], r["obj_max_se"], 2),
+            f"{r['evals_mean']:.0f}" if math.isfinite(r["evals_mean"]) else "–",
+            int(r["cells"]), f"[{r['obj_min']:g}, {r['obj_max']:g}]",
+        ])
+    parts.append(markdown_table(
+        ["Domain", "Algorithm", "n", "seeds", "QD-score", "normalized QD-score", "coverage",
+         "best objective", "evaluations", "cells", "objective range"], rows))
+    return "\n".join(parts)
+
+
+# ---------------------------------------------------------------------------------- tests
+
+
+def significance_table(groups: Sequence[Group], *, alpha: float = 0.05,
+                       metric: str = "archive/qd_score") -> pd.DataFrame:
+    """Welch t-tests of the final QD-scores between every pair of groups of each domain.
+
+    ``t > 0`` means group A has the higher mean. ``p_holm`` is Holm-Bonferroni adjusted within
+    each domain; ``significant`` compares it with ``alpha``.
+    """
+    rows = []
+    for domain in dict.fromkeys(g.domain for g in groups):
+        in_domain = [g for g in groups if g.domain == domain]
+        block = []
+        for a, b in itertools.combinations(in_domain, 2):
+            va, vb = a.values(metric), b.values(metric)
+            t, p = welch(va, vb)
+            ma, _, na = mean_se(va)
+            mb, _, nb = mean_se(vb)
+            block.append({"domain": domain, "a": a.label, "b": b.label, "n_a": na, "n_b": nb,
+                          "mean_a": ma, "mean_b": mb, "diff": ma - mb, "t": t, "p": p})
+        for row, ph in zip(block, holm([r["p"] for r in block])):
+            row["p_holm"] = ph
+            row["significant"] = bool(math.isfinite(ph) and ph < alpha)
+        rows.extend(block)
+    cols = ["domain", "a", "b", "n_a", "n_b", "mean_a", "mean_b", "diff", "t", "p", "p_holm",
+            "significant"]
+    return pd.DataFrame(rows, columns=cols)
+
+
+def _fmt_p(p: float) -> str:
+    if not math.isfinite(p):
+        return "–"
+    return "< 0.001" if p < 0.001 else f"{p:.3f}"
+
+
+def significance_markdown(df: pd.DataFrame, *, experiment: str, alpha: float) -> str:
+    """Markdown of :func:`significance_table`, one table per domain."""
+    parts = [f"# Pairwise Welch t-tests on the final QD-score ({experiment})\n",
+             "scipy.stats.ttest_ind(equal_var=False); t > 0: A has the higher mean. p (Holm): "
+             f"Holm-Bonferroni within the domain; * marks p (Holm) < {alpha:g}. Fewer than two "
+             "runs in a group: –.\n"]
+    for domain in dict.fromkeys(df["domain"]):
+        sub = df[df["domain"] == domain]
+        rows = [[label_of(r["a"]), label_of(r["b"]), f"{int(r['n_a'])} / {int(r['n_b'])}",
+                 f"{r['diff']:.2f}" if math.isfinite(r["diff"]) else "–",
+                 f"{r['t']:.2f}" if math.isfinite(r["t"]) else "–",
+                 _fmt_p(r["p"]), _fmt_p(r["p_holm"]), "*" if r["significant"] else ""]
+                for _, r in sub.iterrows()]
+        parts += [f"## {domain_of(domain)}\n",
+                  markdown_table(["A", "B", "n (A / B)", "mean A − mean B", "t", "p",
+                                  "p (Holm)", ""], rows)]
+    if df.empty:
+        parts.append("(no domain has two groups to compare)\n")
+    return "\n".join(parts)
+
+
+# ---------------------------------------------------------------------------------- surrogate
+
+#: Per-run surrogate error metrics logged by SAS / DSAS every outer iteration.
+SURROGATE_METRICS = ("surrogate/mae_objective", "surrogate/cell_hit", "surrogate/cell_manhattan")
+
+
+def _measure_names(group: Group, names: Mapping[str, Sequence[str]]) -> list[str]:
+    if group.domain in names:
+        return list(names[group.domain])
+    keys = {k for r in group.runs for k in r.metrics if k.startswith("surrogate/mae_")}
+    return sorted(k.removeprefix("surrogate/mae_") for k in keys - {"surrogate/mae_objective"})
+
+
+def logged_surrogate_table(
+    groups: Sequence[Group], *, measure_names: Mapping[str, Sequence[str]] | None = None
+) -> pd.DataFrame:
+    """Final logged ``surrogate/...`` errors of the surrogate runs, mean ± SE over seeds.
+
+    These are the errors of each run's surrogate on the batch it chose last (measured before
+    that batch was added to its dataset); the paper's cross-run procedure is
+    :mod:`sasgen.report.surrogate_table`.
+
+    Args:
+        groups: All groups; those without ``surrogate/mae_objective`` are skipped.
+        measure_names: Measure names per domain (default: from the metric keys).
+    """
+    rows = []
+    for g in groups:
+        if not any("surrogate/mae_objective" in r.metrics for r in g.runs):
+            continue
+        runs = [r for r in g.runs if "surrogate/mae_objective" in r.metrics]
+        sub = Group(domain=g.domain, label=g.label, algo=g.algo, runs=runs)
+        row: dict[str, object] = {"domain": g.domain, "algo": g.algo, "label": g.label,
+                                  "n": len(runs)}
+        m, se, _ = mean_se(sub.values("surrogate/mae_objective"))
+        row["mae_objective_mean"], row["mae_objective_se"] = m, se
+        for i, name in enumerate(_measure_names(g, measure_names or {})[:2], start=1):
+            m, se, _ = mean_se(sub.values(f"surrogate/mae_{name}"))
+            row[f"measure_{i}"] = name
+            row[f"mae_measure_{i}_mean"], row[f"mae_measure_{i}_se"] = m, se
+        for key, col in (("surrogate/cell_hit", "cell_hit"),
+                         ("surrogate/cell_manhattan", "manhattan")):
+            m, se, _ = mean_se(sub.values(key))
+            row[f"{col}_mean"], row[f"{col}_se"] = m, se
+        rows.append(row)
+    cols = ["domain", "algo", "label", "n", "mae_objective_mean", "mae_objective_se",
+            "measure_1", "mae_measure_1_mean", "mae_measure_1_se", "measure_2",
+            "mae_measure_2_mean", "mae_measure_2_se", "cell_hit_mean", "cell_hit_se",
+            "manhattan_mean", "manhattan_se"]
+    return pd.DataFrame(rows, columns=cols)
+
+
+def surrogate_markdown(df: pd.DataFrame, *, title: str, note: str) -> str:
+    """Markdown of a surrogate error table (logged or cross-run): Table 1 columns + cells."""
+    rows = []
+    for _, r in df.iterrows():
+        def ms(prefix: str, digits: int = 4) -> str:
+            return fmt_mean_se(float(r[f"{prefix}_mean"]), float(r[f"{prefix}_se"]), digits)
+
+        rows.append([
+            domain_of(r["domain"]), label_of(r["label"]), int(r["n"]), ms("mae_objective", 3),
+            f"{r['measure_1']}: {ms('mae_measure_1')}" if isinstance(r["measure_1"], str) else "–",
+            f"{r['measure_2']}: {ms('mae_measure_2')}" if isinstance(r["measure_2"], str) else "–",
+            ms("cell_hit", 3), ms("manhattan", 2),
+        ])
+    body = markdown_table(["Domain", "Algorithm", "n", "objective MAE (s)", "measure 1 MAE",
+                           "measure 2 MAE", "cell hit", "Manhattan distance"], rows)
+    if df.empty:
+        body = "(no run with a surrogate)\n"
+    return f"# {title}\n\n{note}\n\n{body}"
