@@ -175,17 +175,26 @@ def main() -> None:
     rep = MIQPRepair(regions=collab_regions())
     rep.repair(np.zeros((3, 2)))  # one-time SCIP initialisation
     goal_sets = [rng.normal(size=(3, 2)) for _ in range(args.repairs)]
-    times, statuses = [], {}
+    times, cpu_times, statuses = [], [], {}
     for g in goal_sets:
+        c0 = time.process_time()
         r = rep.repair(g)
+        cpu_times.append(time.process_time() - c0)
         times.append(r.solve_time_s)
         statuses[r.status] = statuses.get(r.status, 0) + 1
-    t = 1e3 * np.array(times)
+    t, c = 1e3 * np.array(times), 1e3 * np.array(cpu_times)
+    print(f"\n[3] MIQP repair of {args.repairs} CMA-style goal sets (x0 = 0, σ = 1), {statuses}")
     print(
-        f"\n[3] MIQP repair of {args.repairs} CMA-style goal sets (x0 = 0, σ = 1): median "
-        f"{np.median(t):.2f} ms, p90 {np.percentile(t, 90):.2f} ms, max {t.max():.2f} ms; "
-        f"statuses {statuses}"
+        f"    wall median {np.median(t):.2f} ms, p90 {np.percentile(t, 90):.2f} ms, max {t.max():.2f} ms"
     )
+    print(
+        f"    CPU  median {np.median(c):.2f} ms, p90 {np.percentile(c, 90):.2f} ms, max {c.max():.2f} ms"
+    )
+    if hasattr(os, "getloadavg"):
+        print(
+            f"\nload average {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs (wall-clock "
+            "figures suffer when it exceeds the CPU count; CPU-time figures much less)"
+        )
 
 
 if __name__ == "__main__":

@@ -178,6 +178,7 @@ def parse_args(
     """
     argv = list(sys.argv[1:] if argv is None else argv)
     cfg = OmegaConf.structured(schema)
+    token = f"{CONF_FILE}[{section}]"
     try:
         if CONF_FILE.is_file():
             defaults = OmegaConf.load(CONF_FILE)
@@ -198,7 +199,7 @@ def parse_args(
             else:
                 cfg = OmegaConf.merge(cfg, OmegaConf.from_dotlist([f"{key}={value}"]))
     except OmegaConfBaseException as exc:
-        raise UsageError(f"bad argument: {exc}".splitlines()[0]) from exc
+        raise UsageError(f"bad argument {token!r}: {str(exc).splitlines()[0]}") from exc
     missing = [k for k in OmegaConf.missing_keys(cfg)]
     if missing:
         raise UsageError(f"missing required argument(s): {', '.join(sorted(missing))} "

@@ -51,6 +51,7 @@ def client_for(uri: str):
     import warnings
 
     warnings.filterwarnings("ignore", message=".*noload.*")
+    os.environ.setdefault("MLFLOW_ENABLE_ARTIFACTS_PROGRESS_BAR", "false")
     if uri.startswith("sqlite:"):
         os.environ.setdefault("MLFLOW_SQLALCHEMYSTORE_POOLCLASS", "NullPool")
     from mlflow.tracking import MlflowClient

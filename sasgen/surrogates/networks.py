@@ -470,28 +470,52 @@ class FastSurrogateNet(nn.Module):
 
     # -------------------------------------------------------------------------------- forward
 
-    def _phase_log_occupancy(self, x: torch.Tensor) -> torch.Tensor:
-        """Log-occupancy in phase layout ``(B, 4C, 16, 16)``, float32, NCHW-contiguous.
+    def _conv(self, x: torch.Tensor, w, b, *, stride: int, padding: int, act: str | None):
+        """Convolution + activation; one fused oneDNN call when inference-only (no autograd)."""
+        if _FUSED_CONV and not torch.is_grad_enabled() and x.device.type == "cpu":
+            attr, scalars = ("none", []) if act is None else (act, [])
+            if act == "leaky_relu":
+                scalars = [self.leaky_slope]
+            return torch.ops.mkldnn._convolution_pointwise(
+                x, w, b, [padding] * 2, [stride] * 2, [1, 1], 1, attr, scalars, ""
+            )
+        y = F.conv2d(x, w, b, stride=stride, padding=padding)
+        if act == "relu":
+            return F.relu(y)
+        if act == "leaky_relu":
+            return F.leaky_relu(y, self.leaky_slope)
+        return y
 
-        Channel ``4c + 2a + b`` at ``(i, j)`` is cell ``(2i + a, 2j + b)`` of channel ``c``.
+    def _phase_log_occupancy(self, x: torch.Tensor) -> torch.Tensor:
+        """Log-occupancy in phase layout ``(B, 4C, 16, 16)`` in the conv dtype / memory format.
+
+        Channel ``4c + 2a + b`` at ``(i, j)`` is cell ``(2i + a, 2j + b)`` of grid ``c``. The
+        log-softmax itself is computed in float32.
         """
         ((w, b),) = self._layers("occ_in")
         h = F.relu(F.linear(x, w, b)).reshape(-1, self.h1, 4, 4).to(self.conv_dtype)
         if self.channels_last:
             h = h.contiguous(memory_format=torch.channels_last)
         for w, b in self._layers("occ_up"):
-            h = F.pixel_shuffle(F.relu(F.conv2d(h, w, b, padding=1)), 2)
+            h = F.pixel_shuffle(self._conv(h, w, b, stride=1, padding=1, act="relu"), 2)
         ((w, b),) = self._layers("occ_last")
-        z = F.conv2d(h, w, b, padding=1).float().contiguous()
-        bsz = z.shape[0]
-        cells = z.view(bsz, self.channels, 4 * z.shape[2] * z.shape[3])
-        return torch.log_softmax(cells, dim=2).view_as(z)
+        z = self._conv(h, w, b, stride=1, padding=1, act=None)
+        bsz, c4, hh, ww = z.shape
+        if self.channels_last:
+            # NHWC memory: (B, H, W, 4C) is contiguous; reduce each grid's 4 phases x H x W
+            # cells without transposing the tensor.
+            zp = z.permute(0, 2, 3, 1).float().reshape(bsz, hh * ww, self.channels, 4)
+            zp = zp - torch.logsumexp(zp, dim=(1, 3), keepdim=True)
+            return zp.to(self.conv_dtype).reshape(bsz, hh, ww, c4).permute(0, 3, 1, 2)
+        zc = z.contiguous().float().view(bsz, self.channels, 4 * hh * ww)
+        return torch.log_softmax(zc, dim=2).to(self.conv_dtype).view(bsz, c4, hh, ww)
 
     def occupancy(self, x: torch.Tensor) -> torch.Tensor:
         """Log-occupancy grids ``(B, C, 32, 32)`` (float32), like :meth:`OccupancyNet.forward`."""
         if self.kind != "occupancy":
             raise ValueError("the mlp surrogate has no occupancy stage")
-        return F.pixel_shuffle(self._phase_log_occupancy(x.float()), 2).contiguous()
+        g = self._phase_log_occupancy(x.float()).float()
+        return F.pixel_shuffle(g.contiguous(), 2).contiguous()
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         """Predicts ``(B, 3)`` = ``[objective / N, m1, m2]`` for θ ``(B, d)`` (float32)."""
@@ -500,13 +524,11 @@ class FastSurrogateNet(nn.Module):
         for w, b in self._layers("sol"):
             h = F.relu(F.linear(h, w, b))
         if self.kind == "occupancy":
-            g = self._phase_log_occupancy(x).to(self.conv_dtype)
-            if self.channels_last:
-                g = g.contiguous(memory_format=torch.channels_last)
+            g = self._phase_log_occupancy(x)
             ((w, b),) = self._layers("conv_first")
-            g = F.leaky_relu(F.conv2d(g, w, b, padding=1), self.leaky_slope)
+            g = self._conv(g, w, b, stride=1, padding=1, act="leaky_relu")
             for w, b in self._layers("conv"):
-                g = F.leaky_relu(F.conv2d(g, w, b, stride=2, padding=1), self.leaky_slope)
+                g = self._conv(g, w, b, stride=2, padding=1, act="leaky_relu")
             ((w, b),) = self._layers("conv_out")
             g = g.float().contiguous().reshape(g.shape[0], -1)
             g = F.leaky_relu(F.linear(g, w, b), self.leaky_slope)
@@ -515,6 +537,20 @@ class FastSurrogateNet(nn.Module):
             h = F.relu(F.linear(h, w, b))
         ((w, b),) = self._layers("head")
         return F.linear(h, w, b)
+
+
+def _has_fused_conv() -> bool:
+    """Whether oneDNN's fused ``conv + pointwise`` inference op is usable in this torch build."""
+    try:
+        op = torch.ops.mkldnn._convolution_pointwise
+        x = torch.ones(1, 1, 3, 3)
+        y = op(x, torch.ones(1, 1, 3, 3), torch.zeros(1), [1, 1], [1, 1], [1, 1], 1, "relu", [], "")
+        return bool(torch.is_tensor(y) and y.shape == (1, 1, 3, 3) and float(y[0, 0, 1, 1]) == 9.0)
+    except Exception:  # noqa: BLE001 - optional fast path
+        return False
+
+
+_FUSED_CONV = torch.backends.mkldnn.is_available() and _has_fused_conv()
 
 
 def _fold_mlp(seq: nn.Sequential) -> list[tuple[torch.Tensor, torch.Tensor]]:

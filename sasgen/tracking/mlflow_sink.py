@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import warnings
@@ -12,6 +13,49 @@ from sasgen.tracking.base import Sink
 __all__ = ["MlflowSink"]
 
 _MAX_PARAM_LEN = 6000
+
+
+def _retry(fn, *args, attempts: int = 8, **kwargs):
+    """Calls ``fn``, retrying with backoff while sqlite reports a locked database.
+
+    Parallel sweep jobs share one sqlite file; SQLite serialises writers, and a writer that
+    waits past the driver's timeout gets "database is locked". Such calls are retried.
+    """
+    import random
+    import time
+
+    for i in range(attempts):
+        try:
+            return fn(*args, **kwargs)
+        except Exception as exc:  # noqa: BLE001 - mlflow wraps the driver error
+            if "locked" not in str(exc).lower() or i == attempts - 1:
+                raise
+            time.sleep(min(2.0, 0.05 * 2**i) * (1 + random.random()))
+    return None
+
+
+@contextlib.contextmanager
+def _sqlite_init_lock(uri: str):
+    """Serialises store initialisation across processes for ``sqlite:///`` URIs.
+
+    MLflow creates and migrates a new sqlite store on first use; two processes doing that at
+    once corrupt the migration ("duplicate column name"). A file lock beside the database
+    makes the first one migrate and the others wait.
+    """
+    if not uri.startswith("sqlite:///"):
+        yield
+        return
+    import fcntl
+
+    db = uri[len("sqlite:///"):]
+    lock_path = (db or "mlflow.db") + ".lock"
+    os.makedirs(os.path.dirname(os.path.abspath(lock_path)), exist_ok=True)
+    with open(lock_path, "w") as f:
+        fcntl.flock(f, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(f, fcntl.LOCK_UN)
 
 
 class MlflowSink(Sink):
@@ -39,17 +83,28 @@ class MlflowSink(Sink):
         warnings.filterwarnings("ignore", message=".*noload.*")
         from mlflow.tracking import MlflowClient
 
-        self.client = MlflowClient(tracking_uri=uri)
+        with _sqlite_init_lock(uri):
+            self.client = MlflowClient(tracking_uri=uri)
+            self.client.search_experiments(max_results=1)  # creates / migrates the store
         if run_id is not None:
             self.run_id = run_id
-            self.client.update_run(run_id, status="RUNNING")
+            _retry(self.client.update_run, run_id, status="RUNNING")
             return
         exp = self.client.get_experiment_by_name(experiment)
-        exp_id = exp.experiment_id if exp is not None else self.client.create_experiment(experiment)
+        if exp is None:
+            try:
+                exp_id = self.client.create_experiment(experiment)
+            except Exception:  # noqa: BLE001 - a parallel job created it first
+                exp = _retry(self.client.get_experiment_by_name, experiment)
+                if exp is None:
+                    raise
+                exp_id = exp.experiment_id
+        else:
+            exp_id = exp.experiment_id
         all_tags = dict(tags or {})
         if parent_run_id:
             all_tags["mlflow.parentRunId"] = parent_run_id
-        run = self.client.create_run(exp_id, run_name=run_name, tags=all_tags)
+        run = _retry(self.client.create_run, exp_id, run_name=run_name, tags=all_tags)
         self.run_id = run.info.run_id
         self.experiment_id = exp_id
 
@@ -58,12 +113,12 @@ class MlflowSink(Sink):
 
         items = [Param(k, str(v)[:_MAX_PARAM_LEN]) for k, v in params.items()]
         for i in range(0, len(items), 100):
-            self.client.log_batch(self.run_id, params=items[i : i + 100])
+            _retry(self.client.log_batch, self.run_id, params=items[i : i + 100])
 
     def set_tags(self, tags: dict[str, str]) -> None:
         from mlflow.entities import RunTag
 
-        self.client.log_batch(self.run_id, tags=[RunTag(k, v) for k, v in tags.items()])
+        _retry(self.client.log_batch, self.run_id, tags=[RunTag(k, v) for k, v in tags.items()])
 
     def log_metrics(self, metrics: dict[str, float], step: int) -> None:
         import time
@@ -73,14 +128,14 @@ class MlflowSink(Sink):
         ts = int(time.time() * 1000)
         items = [Metric(k, v, ts, step) for k, v in metrics.items() if math.isfinite(v)]
         if items:
-            self.client.log_batch(self.run_id, metrics=items)
+            _retry(self.client.log_batch, self.run_id, metrics=items)
 
     def log_artifact(self, path: str | os.PathLike, artifact_path: str | None = None) -> None:
         path = os.fspath(path)
         if os.path.isdir(path):
-            self.client.log_artifacts(self.run_id, path, artifact_path)
+            _retry(self.client.log_artifacts, self.run_id, path, artifact_path)
         else:
-            self.client.log_artifact(self.run_id, path, artifact_path)
+            _retry(self.client.log_artifact, self.run_id, path, artifact_path)
 
     def finish(self, status: str) -> None:
-        self.client.set_terminated(self.run_id, status=status)
+        _retry(self.client.set_terminated, self.run_id, status=status)

@@ -134,8 +134,8 @@ def run_episode(
     inference_on = True
     human_done = robot_done = False
     human_wait = robot_wait = 0.0
-    goal_human_pose: list[float] | None = None
-    max_wrong, log_max_wrong = 0.0, -math.inf
+    goal_human_pose: tuple[float, float, float] | None = None
+    max_wrong = 0.0
     replans_jl = replans_sc = 0
     bounded = 0
     path_r = path_h = 0.0
@@ -267,19 +267,18 @@ def run_episode(
         prev_ee, prev_h = p_ee, p_h
         # 11. Wrong-goal probability with the belief after step 6 (a belief still on the goal
         # the human just left gives the reference's STALE-BELIEF SPIKE ≈ 0.99).
-        logs = predictor.log_probs
+        probs = predictor.probs
         cur = human.cur_goal
-        top = max(v for k, v in enumerate(logs) if k != cur)
-        if top > log_max_wrong:
-            max_wrong = math.exp(top)
-            log_max_wrong = top
+        for k in range(n_goals):
+            if k != cur and probs[k] > max_wrong:
+                max_wrong = probs[k]
         if record:
             rec["t"].append(itr * DT)
             rec["robot_ee"].append(p_ee)
             rec["human"].append(p_h)
             rec["robot_state"].append(int(robot.state))
             rec["human_state"].append(int(human.state))
-            rec["belief"].append(predictor.probs)
+            rec["belief"].append(probs)
             rec["human_goal"].append(cur)
             rec["robot_goal"].append(-1 if robot.goal is None else robot.goal)
         if clock:

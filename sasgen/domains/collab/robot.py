@@ -92,7 +92,8 @@ class CollabPolicy:
         self._belief_qv: tuple[list[float], list[float]] = ([], [])
         self._valid: dict[tuple[int, ...], list[list[int]]] = {}
         self._ee: tuple[Sequence[float], Sequence[float]] | None = None
-        self._robot_eval: list[tuple[float, A.Twist]] | None = None
+        self._robot_eval: list[tuple[int, float, float]] | None = None
+        self._actions: list[A.Twist | None] = [None] * self.n_goals
         self._mapping: list[int] | None = None
         self._probs_used: list[float] | None = None
         self._mapping_used: list[int] | None = None
@@ -132,23 +133,34 @@ class CollabPolicy:
         """The robot EE pose of this tick (F and the actions are evaluated lazily at it)."""
         self._ee = (position, quaternion)
         self._robot_eval = None
+        self._actions = [None] * self.n_goals
         self._mapping = None
 
-    def _evaluate_robot(self) -> list[tuple[float, A.Twist]]:
+    def _robot_values(self) -> list[tuple[int, float, float]]:
+        """Per goal: (min-robot-value target, its value V, its angle θ) at the EE pose."""
         if self._robot_eval is None:
             p, q = self._ee
             out = []
             for goal in self.goals:
                 k, value, _, theta = A.select_target(p, q, goal)
-                action = A.target_action(p, q, goal.position, goal.quaternions[k], theta)
-                out.append((value, action))
+                out.append((k, value, theta))
             self._robot_eval = out
         return self._robot_eval
+
+    def _action_of(self, j: int) -> A.Twist:
+        """Action of goal j's min-value target at the current EE pose (lazy, §2.5)."""
+        a = self._actions[j]
+        if a is None:
+            k, _, theta = self._robot_values()[j]
+            p, q = self._ee
+            goal = self.goals[j]
+            a = self._actions[j] = A.target_action(p, q, goal.position, goal.quaternions[k], theta)
+        return a
 
     def mapping(self) -> list[int]:
         """Goal-to-go F(i) for each candidate human goal i (−1: nothing left), §4.6."""
         if self._mapping is None:
-            values = [v for v, _ in self._evaluate_robot()]
+            values = [v for _, v, _ in self._robot_values()]
             out = []
             for i, valid in enumerate(self._feasible_sets()):
                 if valid:
@@ -173,7 +185,6 @@ class CollabPolicy:
 
     def action(self) -> A.Twist:
         """``ξ = Σ_i b_i·a_{F(i)} / Σ_i b_i`` at the current EE pose (no user twist)."""
-        evals = self._evaluate_robot()
         mapping = self.mapping()
         probs = self.predictor.probs
         self._probs_used, self._mapping_used = probs, mapping
@@ -182,7 +193,7 @@ class CollabPolicy:
         for b, j in zip(probs, mapping):
             if j < 0:
                 continue
-            a = evals[j][1]
+            a = self._action_of(j)  # only goals some F(i) maps to are evaluated
             w = b / total
             for k in range(6):
                 out[k] += w * a[k]

@@ -1,0 +1,99 @@
+# Shared helpers of the experiment scripts (sourced, not run). Settings, from the environment:
+#   URI=sqlite:///mlflow.db      MLflow tracking URI of the runs and the reports
+#   SMOKE=0|1                    1: tiny budget, 5 inner iterations, 20 initial solutions,
+#                                seeds $SMOKE_SEEDS, MLflow experiment "<name>-smoke"
+#   SMOKE_BUDGET=60  SMOKE_SEEDS=1,2
+#   LAUNCHER=                    Hydra launcher preset, e.g. local_parallel (conf/hydra/launcher)
+#   REPORT_DIR=reports           where the reports go (reports/<experiment>)
+#   SWEEP_ROOT=multirun          Hydra sweep folders (SWEEP_ROOT/<experiment>/<time>)
+#   PYTHON=python
+#   SKIP_MISSING_SURROGATES      1: skip the DSAS/SAS sweeps with a warning when
+#                                sasgen.surrogates is not importable (default: 1 with SMOKE=1)
+set -euo pipefail
+
+URI=${URI:-sqlite:///mlflow.db}
+SMOKE=${SMOKE:-0}
+SMOKE_BUDGET=${SMOKE_BUDGET:-60}
+SMOKE_SEEDS=${SMOKE_SEEDS:-1,2}
+LAUNCHER=${LAUNCHER:-}
+REPORT_DIR=${REPORT_DIR:-reports}
+SWEEP_ROOT=${SWEEP_ROOT:-multirun}
+PYTHON=${PYTHON:-python}
+SKIP_MISSING_SURROGATES=${SKIP_MISSING_SURROGATES:-$SMOKE}
+
+# exp_name <paper experiment name>: the MLflow experiment (suffix -smoke in smoke mode).
+exp_name() {
+  if [[ $SMOKE == 1 ]]; then echo "$1-smoke"; else echo "$1"; fi
+}
+
+# sweep <conf/experiment config> <MLflow experiment> [extra Hydra overrides...]
+# tracking.experiment is passed explicitly: conf/config.yaml lists _self_ after the experiment
+# group, so the primary config's tracking.experiment would otherwise win.
+sweep() {
+  local config=$1 name=$2
+  shift 2
+  local args=(-m "experiment=$config" "tracking.uri=$URI" "tracking.experiment=$name"
+              "hydra.sweep.dir=$SWEEP_ROOT/$name/\${now:%Y-%m-%d_%H-%M-%S}_$config")
+  if [[ $SMOKE == 1 ]]; then
+    args+=("budget=$SMOKE_BUDGET" "algo.inner_itrs=5" "algo.initial_sols=20"
+           "seed=$SMOKE_SEEDS" "progress=false")
+  fi
+  if [[ -n $LAUNCHER ]]; then
+    args+=("hydra/launcher=$LAUNCHER")
+  fi
+  echo "+ $PYTHON -m sasgen ${args[*]} $*"
+  "$PYTHON" -m sasgen "${args[@]}" "$@"
+}
+
+have_surrogates() {
+  "$PYTHON" -c "from sasgen.surrogates import SurrogateModel, SurrogateDataset" 2>/dev/null
+}
+
+# use_surrogates <config>: succeeds when the DSAS/SAS sweep <config> can run; otherwise warns
+# and fails (SKIP_MISSING_SURROGATES=1) or stops the script. Call it as an `if` condition and run
+# the sweep inside the branch, so that a failing sweep still stops the script (set -e).
+use_surrogates() {
+  if have_surrogates; then
+    return 0
+  fi
+  if [[ $SKIP_MISSING_SURROGATES == 1 ]]; then
+    echo "WARNING: sasgen.surrogates is not importable; skipping sweep $1" >&2
+    return 1
+  fi
+  echo "ERROR: sasgen.surrogates is not importable (needed by sweep $1)" >&2
+  exit 1
+}
+
+# report <MLflow experiment> [report args...]: tables, curves, heatmaps, tests.
+report() {
+  local name=$1
+  shift
+  echo "+ $PYTHON -m sasgen.report experiment=$name tracking_uri=$URI out=$REPORT_DIR/$name $*"
+  "$PYTHON" -m sasgen.report "experiment=$name" "tracking_uri=$URI" "out=$REPORT_DIR/$name" "$@"
+}
+
+# surrogate_report <MLflow experiment> [args...]: the cross-run surrogate table (Table 1).
+surrogate_report() {
+  local name=$1
+  shift
+  "$PYTHON" -m sasgen.report.surrogate_table "experiment=$name" "tracking_uri=$URI" \
+    "out=$REPORT_DIR/$name" "$@"
+}
+
+# replay_best <MLflow experiment> [replay args...]: replays the best elite of every job run.
+replay_best() {
+  local name=$1
+  shift
+  local ids
+  ids=$("$PYTHON" - "$URI" "$name" <<'PY'
+import sys
+from sasgen.report.runs import client_for, fetch_runs
+for r in fetch_runs(client_for(sys.argv[1]), [sys.argv[2]]):
+    print(r.run_id)
+PY
+)
+  for id in $ids; do
+    "$PYTHON" -m sasgen.report.replay "run_id=$id" best "tracking_uri=$URI" \
+      "out=$REPORT_DIR/$name/replays/$id" "$@" || echo "WARNING: replay of $id did not reproduce" >&2
+  done
+}

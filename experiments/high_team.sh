@@ -1,0 +1,11 @@
+#!/usr/bin/env bash
+# App. I: high team performance scenarios (objective 100 - T) on collaboration I with SAS,
+# 5 trials; then replays the best elite of every run (Fig. 10).
+#   experiments/high_team.sh      SMOKE=1 experiments/high_team.sh
+source "$(dirname "$0")/_lib.sh"
+NAME=$(exp_name paper-high-team)
+if use_surrogates high_team; then
+  sweep high_team "$NAME"
+  report "$NAME"
+  replay_best "$NAME"
+fi

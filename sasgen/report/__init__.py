@@ -1,0 +1,16 @@
+"""Results of experiments: paper-style tables, curves, archive heatmaps and scenario replays.
+
+Commands (``key=value`` arguments, defaults in ``conf/report.yaml``):
+
+- ``python -m sasgen.report experiment=<name>``: QD-score table (Table 2 / 3), significance
+  tests, QD-score curves, final-archive heatmaps (Fig. 8-9), logged surrogate errors
+  (:mod:`sasgen.report.build`).
+- ``python -m sasgen.report.surrogate_table experiment=<name>``: cross-run surrogate errors,
+  the paper's Table 1 procedure (:mod:`sasgen.report.surrogate_table`).
+- ``python -m sasgen.report.replay run_id=<id> [best | cell=i,j | measures=m1,m2]``:
+  re-simulate an archived elite, check it reproduces, render it (:mod:`sasgen.report.replay`).
+
+Modules: ``config`` (settings, parser), ``runs`` (MLflow access, grouping), ``stats``,
+``tables``, ``curves``, ``heatmaps``, ``domain_info``, ``surrogate_eval``, ``publish``,
+``layout`` / ``topdown`` / ``animation`` (replay rendering).
+"""

@@ -1,0 +1,209 @@
+"""The experiment report: tables, curves, heatmaps and significance tests of an MLflow experiment.
+
+:func:`build_report` reads the FINISHED job runs (no sweep parents, no report runs), groups them
+by domain and algorithm and writes, to ``out`` and as artifacts ``report/`` of a new ``report``
+run in the (first) experiment:
+
+=============================  ==================================================================
+``qd_table.md`` / ``.csv``     final QD-score, normalized QD-score, coverage, best objective
+                               (mean ± SE over seeds, n) — paper Table 2 / 3
+``significance.md`` / ``.csv``  Welch t-tests of the final QD-scores between algorithm pairs
+``qd_curves.png`` / ``.csv``   QD-score vs evaluations, mean ± SE band per algorithm and domain
+``heatmaps.png``               final archives, algorithms × domains (Fig. 8-9); also one
+                               ``heatmaps_<domain>.png`` per domain
+``surrogate_logged.md/.csv``   final logged ``surrogate/...`` errors of SAS / DSAS runs
+``README.md``                  index of the above with the run list
+=============================  ==================================================================
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import tempfile
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from omegaconf import DictConfig, OmegaConf
+
+from sasgen.report.config import experiments_of
+from sasgen.report.curves import collect_curves, curves_frame, plot_curves
+from sasgen.report.domain_info import DomainInfo, domain_info
+from sasgen.report.heatmaps import ArchivePanel, plot_heatmap_grid
+from sasgen.report.publish import log_report_run
+from sasgen.report.runs import Group, client_for, download_artifact, fetch_runs, group_runs
+from sasgen.report.tables import (
+    domain_of,
+    label_of,
+    logged_surrogate_table,
+    markdown_table,
+    qd_markdown,
+    qd_table,
+    significance_markdown,
+    significance_table,
+    surrogate_markdown,
+)
+
+__all__ = ["ReportOutcome", "build_report", "heatmap_panels"]
+
+log = logging.getLogger("sasgen.report")
+
+
+@dataclasses.dataclass
+class ReportOutcome:
+    """What :func:`build_report` produced.
+
+    Attributes:
+        out: Output folder.
+        files: Files written there.
+        run_id: The report run (None when not logged).
+        groups: The run groups.
+        qd: The QD table.
+        significance: The t-test table.
+        surrogate: The logged surrogate error table.
+    """
+
+    out: Path
+    files: list[Path]
+    run_id: str | None
+    groups: list[Group]
+    qd: pd.DataFrame
+    significance: pd.DataFrame
+    surrogate: pd.DataFrame
+
+
+def _heatmap_run(group: Group, how: str):
+    if how == "first_seed":
+        return group.runs[0]
+    if how == "best":
+        return max(group.runs, key=lambda r: (np.nan_to_num(r.final("archive/qd_score"),
+                                                            nan=-np.inf), -r.seed))
+    raise ValueError(f"heatmap_run must be 'first_seed' or 'best', got {how!r}")
+
+
+def heatmap_panels(client, groups: Sequence[Group], infos: dict[str, DomainInfo], *,
+                   how: str = "first_seed") -> list[ArchivePanel]:
+    """Downloads the final archive of each group's chosen run."""
+    panels = []
+    with tempfile.TemporaryDirectory(prefix="sasgen-report-") as tmp:
+        for k, g in enumerate(groups):
+            run = _heatmap_run(g, how)
+            info = infos[g.domain]
+            if len(info.dims) != 2:
+                log.warning("skipping heatmap of %s/%s: %d-D archive", g.domain, g.label,
+                            len(info.dims))
+                continue
+            try:
+                path = download_artifact(client, run.run_id, "archive/final_archive.parquet",
+                                         Path(tmp) / str(k))
+            except FileNotFoundError as exc:
+                log.warning("no heatmap for %s/%s: %s", g.domain, g.label, exc)
+                continue
+            panels.append(ArchivePanel(
+                domain=g.domain, label=g.label, archive=pd.read_parquet(path),
+                dims=tuple(info.dims), ranges=tuple(info.ranges),
+                objective_range=info.objective_range,
+                measure_names=tuple(info.measure_names[:2]),
+                caption=f"seed {run.seed}, QD {run.final('archive/qd_score'):.1f}, "
+                        f"run {run.run_id[:8]}"))
+    return panels
+
+
+def _write_table(df: pd.DataFrame, md: str, out: Path, stem: str) -> list[Path]:
+    csv, mdp = out / f"{stem}.csv", out / f"{stem}.md"
+    df.to_csv(csv, index=False)
+    mdp.write_text(md)
+    return [mdp, csv]
+
+
+def _index(experiment: str, groups: Sequence[Group], files: Sequence[Path]) -> str:
+    rows = [[domain_of(g.domain), label_of(g.label), len(g.runs), " ".join(map(str, g.seeds)),
+             " ".join(r.run_id[:8] for r in g.runs)] for g in groups]
+    listing = "\n".join(f"- [{f.name}]({f.name})" for f in files)
+    return (f"# Report: {experiment}\n\n"
+            f"{sum(len(g.runs) for g in groups)} finished runs in {len(groups)} groups.\n\n"
+            + markdown_table(["Domain", "Algorithm", "n", "seeds", "runs"], rows)
+            + f"\n## Files\n\n{listing}\n")
+
+
+def build_report(cfg: DictConfig, *, client=None) -> ReportOutcome:
+    """Builds the report described by a :class:`~sasgen.report.config.ReportConfig`.
+
+    Args:
+        cfg: The report settings.
+        client: An ``MlflowClient`` (default: one for ``cfg.tracking_uri``).
+
+    Raises:
+        LookupError: When an experiment does not exist or has no finished job run.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    client = client or client_for(str(cfg.tracking_uri))
+    experiments = experiments_of(cfg)
+    if not experiments:
+        raise LookupError("experiment= names no MLflow experiment")
+    title = ", ".join(experiments)
+    runs = fetch_runs(client, experiments, domains=list(cfg.domains), algos=list(cfg.algos),
+                      group_by=list(cfg.group_by))
+    if not runs:
+        raise LookupError(f"no FINISHED job runs in MLflow experiment(s) {title}")
+    groups = group_runs(runs, domains=list(cfg.domains), algos=list(cfg.algos))
+    out = Path(cfg.out) if cfg.out else Path("reports") / experiments[0]
+    out.mkdir(parents=True, exist_ok=True)
+    log.info("%d runs in %d groups -> %s", len(runs), len(groups), out)
+
+    infos = {}
+    for domain in dict.fromkeys(g.domain for g in groups):
+        first = next(g.runs[0] for g in groups if g.domain == domain)
+        infos[domain] = domain_info(client, first)
+
+    files: list[Path] = []
+    qd = qd_table(groups)
+    files += _write_table(qd, qd_markdown(qd, experiment=title), out, "qd_table")
+    sig = significance_table(groups, alpha=float(cfg.alpha))
+    files += _write_table(sig, significance_markdown(sig, experiment=title,
+                                                     alpha=float(cfg.alpha)), out, "significance")
+    sur = logged_surrogate_table(groups, measure_names={d: i.measure_names
+                                                        for d, i in infos.items()})
+    files += _write_table(sur, surrogate_markdown(
+        sur, title=f"Surrogate errors, final logged metrics ({title})",
+        note="Mean ± SE over seeds of each run's last `surrogate/...` metrics: the errors of "
+             "its final surrogate on the last batch of scenarios it chose (before training on "
+             "them). Objective MAE in the objective's units (regularized objective). The "
+             "paper's cross-run procedure (App. B.1) is `python -m sasgen.report."
+             "surrogate_table`."), out, "surrogate_logged")
+
+    curves = collect_curves(client, groups, grid_points=int(cfg.grid_points))
+    files.append(plot_curves(curves, out / "qd_curves.png",
+                             title=f"QD-score vs evaluations ({title})"))
+    curves_frame(curves).to_csv(out / "qd_curves.csv", index=False)
+    files.append(out / "qd_curves.csv")
+
+    panels = heatmap_panels(client, groups, infos, how=str(cfg.heatmap_run))
+    if panels:
+        files.append(plot_heatmap_grid(panels, out / "heatmaps.png", scale=str(cfg.heatmap_scale),
+                                       title=f"Final archives ({title}, {cfg.heatmap_run} run)"))
+        for domain in dict.fromkeys(p.domain for p in panels):
+            sub = [p for p in panels if p.domain == domain]
+            files.append(plot_heatmap_grid(sub, out / f"heatmaps_{domain}.png",
+                                           scale=str(cfg.heatmap_scale),
+                                           title=f"Final archives, {domain_of(domain)}"))
+    index = out / "README.md"
+    index.write_text(_index(title, groups, files))
+    files.insert(0, index)
+
+    run_id = None
+    if cfg.log_to_mlflow:
+        exp_id = client.get_experiment_by_name(experiments[0]).experiment_id
+        params = {k: v for k, v in OmegaConf.to_container(cfg, resolve=True).items()}
+        run_id = log_report_run(client, experiment_id=exp_id, files=files, name="report",
+                                kind="qd", params=params,
+                                tags={"report.runs": str(len(runs)),
+                                      "report.experiments": title})
+        log.info("report run %s", run_id)
+    return ReportOutcome(out=out, files=files, run_id=run_id, groups=groups, qd=qd,
+                         significance=sig, surrogate=sur)
+
