@@ -7,10 +7,13 @@ from report_support import REPORT_EXPERIMENT, ALGO_OVERRIDES, Store, ensure_expe
 
 
 @pytest.fixture(scope="session")
-def store(tmp_path_factory) -> Store:
-    """Random and CMA-MAE on teleop (seeds 1, 2, budget 40) plus one collab1 random run."""
+def store(tmp_path_factory, mlflow_uri) -> Store:
+    """Random and CMA-MAE on teleop (seeds 1, 2, budget 40) plus one collab1 random run.
+
+    Uses the session's temporary sqlite store (``mlflow_uri``, one database per session).
+    """
     root = tmp_path_factory.mktemp("report-store")
-    uri = f"sqlite:///{root}/mlflow.db"
+    uri = mlflow_uri
     ensure_experiment(uri, REPORT_EXPERIMENT, root / "artifacts")
     runs = {}
     for algo, extra in ALGO_OVERRIDES.items():

@@ -103,10 +103,10 @@ def test_archive_grid_uses_pyribs_cell_order():
     assert grid[3, 0] == 1.0 and grid[0, 2] == 2.0 and np.isnan(grid).sum() == 10
 
 
-def test_fetch_skips_parents_reports_unfinished_and_untagged(tmp_path):
+def test_fetch_skips_parents_reports_unfinished_and_untagged(tmp_path, mlflow_uri):
     from mlflow.tracking import MlflowClient
 
-    uri = f"sqlite:///{tmp_path}/mlflow.db"
+    uri = mlflow_uri
     ensure_experiment(uri, "filters", tmp_path / "art")
     client = MlflowClient(tracking_uri=uri)
     exp = client.get_experiment_by_name("filters").experiment_id
