@@ -15,7 +15,7 @@ import dataclasses
 import sys
 import typing
 from pathlib import Path
-from typing import Any, List, Optional, TypeVar
+from typing import Any, List, TypeVar
 
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
@@ -62,7 +62,7 @@ class ReportConfig:
 
     experiment: str = "???"
     tracking_uri: str = "sqlite:///mlflow.db"
-    out: Optional[str] = None
+    out: str | None = None
     domains: List[str] = dataclasses.field(default_factory=list)
     algos: List[str] = dataclasses.field(default_factory=list)
     group_by: List[str] = dataclasses.field(default_factory=list)
@@ -91,7 +91,7 @@ class SurrogateTableConfig:
 
     experiment: str = "???"
     tracking_uri: str = "sqlite:///mlflow.db"
-    out: Optional[str] = None
+    out: str | None = None
     domains: List[str] = dataclasses.field(default_factory=list)
     algos: List[str] = dataclasses.field(default_factory=list)
     group_by: List[str] = dataclasses.field(default_factory=list)
@@ -139,10 +139,10 @@ class ReplayConfig:
 
     run_id: str = "???"
     tracking_uri: str = "sqlite:///mlflow.db"
-    out: Optional[str] = None
+    out: str | None = None
     best: bool = False
-    cell: Optional[str] = None
-    measures: Optional[str] = None
+    cell: str | None = None
+    measures: str | None = None
     log_to_mlflow: bool = True
     gif: GifConfig = dataclasses.field(default_factory=GifConfig)
 
@@ -210,10 +210,13 @@ def parse_args(
 
 def usage(schema: type, command: str) -> str:
     """A short help text listing the keys and defaults of ``schema``."""
+    from sasgen.tracking.base import flatten
+
     lines = [f"usage: {command} key=value ...", ""]
     cfg = OmegaConf.to_container(OmegaConf.structured(schema))
-    for key, value in cfg.items():
-        lines.append(f"  {key}={value}")
+    for key, value in flatten(cfg).items():
+        shown = "(required)" if value == "???" else ("null" if value is None else value)
+        lines.append(f"  {key}={shown}")
     return "\n".join(lines)
 
 

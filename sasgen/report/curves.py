@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import dataclasses
-import math
 import os
+import textwrap
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -115,11 +115,9 @@ def plot_curves(
         ax.set_ylabel(ylabel)
         ax.grid(alpha=0.3)
         ax.set_xlim(left=0)
-        ax.set_ylim(bottom=0 if all(math.isfinite(v) and v >= 0 for c in curves
-                                    for v in c.mean[np.isfinite(c.mean)]) else None)
         ax.legend(fontsize=7, loc="best")
     if title:
-        fig.suptitle(title)
+        fig.suptitle("\n".join(textwrap.wrap(title, max(40, 60 * len(domains)))), fontsize=11)
     fig.tight_layout()
     path = Path(path)
     fig.savefig(path, dpi=130)

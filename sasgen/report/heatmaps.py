@@ -10,6 +10,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
+import textwrap
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -125,7 +126,7 @@ def plot_heatmap_grid(
             cb.set_label("objective", fontsize=8)
             cb.ax.tick_params(labelsize=7)
     if title:
-        fig.suptitle(title)
+        fig.suptitle("\n".join(textwrap.wrap(title, max(40, 50 * len(domains)))), fontsize=11)
     path = Path(path)
     fig.savefig(path, dpi=110)
     plt.close(fig)

@@ -50,7 +50,10 @@ def load_surrogate(path: str | os.PathLike, device: str = "cpu") -> Predictor:
     Raises:
         ImportError: When :mod:`sasgen.surrogates` is not available.
     """
-    from sasgen.surrogates import SurrogateModel
+    try:
+        from sasgen.surrogates import SurrogateModel
+    except ImportError:
+        from sasgen.surrogates.model import SurrogateModel
 
     try:
         return SurrogateModel.load(os.fspath(path), device=device)
@@ -99,7 +102,10 @@ def load_dataset(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray]:
     try:
         from sasgen.surrogates import SurrogateDataset
     except ImportError:
-        SurrogateDataset = None  # noqa: N806
+        try:
+            from sasgen.surrogates.dataset import SurrogateDataset
+        except ImportError:
+            SurrogateDataset = None  # noqa: N806
     if SurrogateDataset is not None and hasattr(SurrogateDataset, "load"):
         return dataset_arrays(SurrogateDataset.load(os.fspath(path)))
     with np.load(os.fspath(path), allow_pickle=False) as z:

@@ -26,7 +26,14 @@ from omegaconf import DictConfig, OmegaConf
 from sasgen.report.config import SurrogateTableConfig, UsageError, experiments_of, parse_args, usage
 from sasgen.report.domain_info import DomainInfo, domain_info
 from sasgen.report.publish import log_report_run
-from sasgen.report.runs import Group, RunRecord, client_for, download_artifact, fetch_runs, group_runs
+from sasgen.report.runs import (
+    Group,
+    RunRecord,
+    client_for,
+    download_artifact,
+    fetch_runs,
+    group_runs,
+)
 from sasgen.report.stats import mean_se
 from sasgen.report.surrogate_eval import (
     DatasetLoader,

@@ -267,16 +267,19 @@ def logged_surrogate_table(
 
 def surrogate_markdown(df: pd.DataFrame, *, title: str, note: str) -> str:
     """Markdown of a surrogate error table (logged or cross-run): Table 1 columns + cells."""
+    def ms(r: pd.Series, prefix: str, digits: int = 4) -> str:
+        return fmt_mean_se(float(r[f"{prefix}_mean"]), float(r[f"{prefix}_se"]), digits)
+
     rows = []
     for _, r in df.iterrows():
-        def ms(prefix: str, digits: int = 4) -> str:
-            return fmt_mean_se(float(r[f"{prefix}_mean"]), float(r[f"{prefix}_se"]), digits)
-
         rows.append([
-            domain_of(r["domain"]), label_of(r["label"]), int(r["n"]), ms("mae_objective", 3),
-            f"{r['measure_1']}: {ms('mae_measure_1')}" if isinstance(r["measure_1"], str) else "–",
-            f"{r['measure_2']}: {ms('mae_measure_2')}" if isinstance(r["measure_2"], str) else "–",
-            ms("cell_hit", 3), ms("manhattan", 2),
+            domain_of(r["domain"]), label_of(r["label"]), int(r["n"]),
+            ms(r, "mae_objective", 3),
+            f"{r['measure_1']}: {ms(r, 'mae_measure_1')}" if isinstance(r["measure_1"], str)
+            else "–",
+            f"{r['measure_2']}: {ms(r, 'mae_measure_2')}" if isinstance(r["measure_2"], str)
+            else "–",
+            ms(r, "cell_hit", 3), ms(r, "manhattan", 2),
         ])
     body = markdown_table(["Domain", "Algorithm", "n", "objective MAE (s)", "measure 1 MAE",
                            "measure 2 MAE", "cell hit", "Manhattan distance"], rows)

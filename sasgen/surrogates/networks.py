@@ -359,14 +359,17 @@ class FastSurrogateNet(nn.Module):
       (:func:`fold_conv_phase`), so the 32x32 grids are never shuffled;
     - the last downstream convolution (4x4 -> 1x1) is a ``Linear``;
     - the convolution stacks optionally run in ``bfloat16`` and/or ``channels_last`` (oneDNN /
-      AMX kernels); the log-softmax and all fully connected layers always run in float32.
+      AMX kernels); the log-softmax and all fully connected layers run in ``dtype`` (float32,
+      or float64 for gradient checks).
 
     Rows are independent (no batch statistics), so batched Jacobians are exact per row.
 
     Args:
         kind: ``"occupancy"`` or ``"mlp"``.
         params: Folded ``(weight, bias)`` tensors, see :meth:`from_eager`.
-        conv_dtype: dtype of the convolutions (``torch.float32`` or ``torch.bfloat16``).
+        dtype: dtype of the fully connected layers and the log-softmax (float32, or float64
+            for exact gradient checks).
+        conv_dtype: dtype of the convolutions (``torch.bfloat16``, or None = ``dtype``).
         channels_last: Run the convolutions in ``torch.channels_last`` memory format.
         leaky_slope: Negative slope of the conv branch's LeakyReLUs.
     """
@@ -376,15 +379,19 @@ class FastSurrogateNet(nn.Module):
         *,
         kind: str,
         params: dict[str, Any],
-        conv_dtype: torch.dtype = torch.float32,
+        dtype: torch.dtype = torch.float32,
+        conv_dtype: torch.dtype | None = None,
         channels_last: bool = False,
         leaky_slope: float = 0.01,
     ):
         super().__init__()
         if kind not in ("occupancy", "mlp"):
             raise ValueError(f"unknown kind {kind!r}")
+        if dtype not in (torch.float32, torch.float64):
+            raise ValueError(f"dtype must be float32 or float64, got {dtype}")
         self.kind = kind
-        self.conv_dtype = conv_dtype if kind == "occupancy" else torch.float32
+        self.dtype = dtype
+        self.conv_dtype = dtype if conv_dtype is None or kind != "occupancy" else conv_dtype
         self.channels_last = bool(channels_last) and kind == "occupancy"
         self.leaky_slope = float(leaky_slope)
         self._counts: dict[str, int] = {}
@@ -403,7 +410,7 @@ class FastSurrogateNet(nn.Module):
 
     def _register(self, name: str, layers: Sequence[tuple[torch.Tensor, torch.Tensor]], *, conv: bool):
         self._counts[name] = len(layers)
-        dtype = self.conv_dtype if conv else torch.float32
+        dtype = self.conv_dtype if conv else self.dtype
         for i, (w, b) in enumerate(layers):
             w = w.detach().to(dtype).contiguous()
             if conv and self.channels_last:
@@ -423,7 +430,8 @@ class FastSurrogateNet(nn.Module):
         *,
         occ: OccupancyNet | None,
         pred: PredictNet | MLPNet,
-        conv_dtype: torch.dtype = torch.float32,
+        dtype: torch.dtype = torch.float32,
+        conv_dtype: torch.dtype | None = None,
         channels_last: bool = False,
     ) -> FastSurrogateNet:
         """Folds eager networks (with their current running statistics) into a fast net."""
@@ -434,7 +442,7 @@ class FastSurrogateNet(nn.Module):
                     "fused": [],
                     "head": fold_linear(pred.head, None),
                 }
-                return cls(kind="mlp", params=params)
+                return cls(kind="mlp", params=params, dtype=dtype)
             if occ is None:
                 raise ValueError("PredictNet needs its OccupancyNet")
             o = list(occ.layers)
@@ -463,6 +471,7 @@ class FastSurrogateNet(nn.Module):
         return cls(
             kind="occupancy",
             params=params,
+            dtype=dtype,
             conv_dtype=conv_dtype,
             channels_last=channels_last,
             leaky_slope=c[2].negative_slope,
@@ -472,7 +481,12 @@ class FastSurrogateNet(nn.Module):
 
     def _conv(self, x: torch.Tensor, w, b, *, stride: int, padding: int, act: str | None):
         """Convolution + activation; one fused oneDNN call when inference-only (no autograd)."""
-        if _FUSED_CONV and not torch.is_grad_enabled() and x.device.type == "cpu":
+        if (
+            _FUSED_CONV
+            and not torch.is_grad_enabled()
+            and x.device.type == "cpu"
+            and x.dtype in (torch.float32, torch.bfloat16)
+        ):
             attr, scalars = ("none", []) if act is None else (act, [])
             if act == "leaky_relu":
                 scalars = [self.leaky_slope]
@@ -490,7 +504,7 @@ class FastSurrogateNet(nn.Module):
         """Log-occupancy in phase layout ``(B, 4C, 16, 16)`` in the conv dtype / memory format.
 
         Channel ``4c + 2a + b`` at ``(i, j)`` is cell ``(2i + a, 2j + b)`` of grid ``c``. The
-        log-softmax itself is computed in float32.
+        log-softmax itself is computed in ``self.dtype``.
         """
         ((w, b),) = self._layers("occ_in")
         h = F.relu(F.linear(x, w, b)).reshape(-1, self.h1, 4, 4).to(self.conv_dtype)
@@ -504,22 +518,22 @@ class FastSurrogateNet(nn.Module):
         if self.channels_last:
             # NHWC memory: (B, H, W, 4C) is contiguous; reduce each grid's 4 phases x H x W
             # cells without transposing the tensor.
-            zp = z.permute(0, 2, 3, 1).float().reshape(bsz, hh * ww, self.channels, 4)
+            zp = z.permute(0, 2, 3, 1).to(self.dtype).reshape(bsz, hh * ww, self.channels, 4)
             zp = zp - torch.logsumexp(zp, dim=(1, 3), keepdim=True)
             return zp.to(self.conv_dtype).reshape(bsz, hh, ww, c4).permute(0, 3, 1, 2)
-        zc = z.contiguous().float().view(bsz, self.channels, 4 * hh * ww)
+        zc = z.contiguous().to(self.dtype).view(bsz, self.channels, 4 * hh * ww)
         return torch.log_softmax(zc, dim=2).to(self.conv_dtype).view(bsz, c4, hh, ww)
 
     def occupancy(self, x: torch.Tensor) -> torch.Tensor:
-        """Log-occupancy grids ``(B, C, 32, 32)`` (float32), like :meth:`OccupancyNet.forward`."""
+        """Log-occupancy grids ``(B, C, 32, 32)`` (``self.dtype``), like ``OccupancyNet.forward``."""
         if self.kind != "occupancy":
             raise ValueError("the mlp surrogate has no occupancy stage")
-        g = self._phase_log_occupancy(x.float()).float()
+        g = self._phase_log_occupancy(x.to(self.dtype)).to(self.dtype)
         return F.pixel_shuffle(g.contiguous(), 2).contiguous()
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        """Predicts ``(B, 3)`` = ``[objective / N, m1, m2]`` for θ ``(B, d)`` (float32)."""
-        x = x.float()
+        """Predicts ``(B, 3)`` = ``[objective / N, m1, m2]`` for θ ``(B, d)`` (``self.dtype``)."""
+        x = x.to(self.dtype)
         h = x
         for w, b in self._layers("sol"):
             h = F.relu(F.linear(h, w, b))
@@ -530,7 +544,7 @@ class FastSurrogateNet(nn.Module):
             for w, b in self._layers("conv"):
                 g = self._conv(g, w, b, stride=2, padding=1, act="leaky_relu")
             ((w, b),) = self._layers("conv_out")
-            g = g.float().contiguous().reshape(g.shape[0], -1)
+            g = g.to(self.dtype).contiguous().reshape(g.shape[0], -1)
             g = F.leaky_relu(F.linear(g, w, b), self.leaky_slope)
             h = torch.cat([h, g], dim=1)
         for w, b in self._layers("fused"):

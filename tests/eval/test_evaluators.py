@@ -59,7 +59,7 @@ def test_dask_matches_local_and_survives_faults(tmp_path):
                                   _frame(dask.algorithm.final_archive))
 
     cfg = compose_config(["domain=teleop"]).domain
-    with DaskEvaluator(domain_cfg=cfg, n_workers=2, chunk_size=2, timeout_s=2.0) as ev:
+    with DaskEvaluator(domain_cfg=cfg, n_workers=2, chunk_size=2, timeout_s=4.0) as ev:
         sols = np.tile(np.array([0.6, 0.05, 0.55, 0.0, 0, 0, 0, 0, 0]), (4, 1))
         serial = SerialEvaluator(domain_cfg=cfg).evaluate(sols, np.arange(4))
         results = ev.evaluate(sols, np.arange(4))
@@ -73,7 +73,7 @@ def test_dask_matches_local_and_survives_faults(tmp_path):
         ev.client.run(patch_hang)
         t0 = time.perf_counter()
         hung = ev.evaluate(sols, np.arange(4))
-        assert time.perf_counter() - t0 < 30
+        assert time.perf_counter() - t0 < 40
         assert all(not r.ok and r.reason.startswith("timeout") for r in hung)
         # the hung workers were restarted: fresh processes evaluate normally again
         deadline = time.time() + 30

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import pytest
-from report_support import REPORT_EXPERIMENT, ALGO_OVERRIDES, Store, ensure_experiment, tiny_run
+from report_support import ALGO_OVERRIDES, REPORT_EXPERIMENT, Store, ensure_experiment, tiny_run
 
 
 @pytest.fixture(scope="session")

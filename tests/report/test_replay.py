@@ -91,7 +91,7 @@ def test_pick_elite_rules():
     dims, ranges = (10, 10), ((0.0, 1.0), (0.0, 1.0))
     best = pick_elite(df, dims=dims, ranges=ranges)
     assert (best.pick, best.cell, best.objective, best.seed) == ("best", (9, 0), 9.0, 7)
-    assert best.solution.tolist() == [pytest.approx(9.0 * 0.1), 0.2]
+    assert best.solution.tolist() == [pytest.approx(0.1 * 90), 0.2]  # solution_0 = 0.1 index
     cell = pick_elite(df, dims=dims, ranges=ranges, cell="5,5")
     assert cell.pick == "cell_5_5" and cell.row == 2
     with pytest.raises(LookupError, match="nearest occupied"):

@@ -75,6 +75,18 @@ def test_dataset_arrays_and_batched_prediction():
     assert pred.shape == (5, 3) and (pred[:, 2] == 3.0).all()
 
 
+def test_load_dataset_reads_a_saved_surrogate_dataset(tmp_path):
+    dataset_mod = pytest.importorskip("sasgen.surrogates.dataset")
+    from sasgen.report.surrogate_eval import load_dataset
+
+    ds = dataset_mod.SurrogateDataset(solution_dim=9, occupancy_channels=1)
+    targets = np.array([[0.5, 0.1, 0.02], [0.7, 0.2, 0.05]])
+    ds.add(np.ones((2, 9)), np.full((2, 1, 32, 32), 1 / 1024), targets)
+    ds.save(tmp_path / "dataset.npz")
+    inputs, got = load_dataset(tmp_path / "dataset.npz")
+    assert inputs.shape == (2, 9) and got == pytest.approx(targets.astype(np.float32))
+
+
 #: Three fake SAS runs: each run's constant prediction and its dataset's targets.
 FAKE = {
     1: {"pred": [0.5, *centre(7, 44)],
