@@ -158,6 +158,13 @@ def _string_fields(schema: type) -> set[str]:
     return out
 
 
+def _list_fields(schema: type) -> set[str]:
+    """Top-level fields typed ``List[...]`` (``algos=a,b`` is read as ``algos=[a,b]``)."""
+    hints = typing.get_type_hints(schema)
+    return {f.name for f in dataclasses.fields(schema)
+            if typing.get_origin(hints[f.name]) in (list, List)}
+
+
 def parse_args(
     schema: type[T], section: str, argv: list[str] | None = None, *, flags: tuple[str, ...] = ()
 ) -> DictConfig:
@@ -167,7 +174,8 @@ def parse_args(
         schema: The command's dataclass.
         section: Its section of ``conf/report.yaml``.
         argv: ``key=value`` tokens (default ``sys.argv[1:]``). Values of string fields are kept
-            verbatim (a run id is never read as a number); others are parsed as YAML.
+            verbatim (a run id is never read as a number); list fields also take a bare
+            comma-separated value (``algos=sas,dsas``); others are parsed as YAML.
         flags: Bare tokens accepted as ``<flag>=true`` (e.g. ``best``).
 
     Returns:
@@ -184,7 +192,7 @@ def parse_args(
             defaults = OmegaConf.load(CONF_FILE)
             if section in defaults:
                 cfg = OmegaConf.merge(cfg, defaults[section])
-        strings = _string_fields(schema)
+        strings, lists = _string_fields(schema), _list_fields(schema)
         for token in argv:
             if "=" not in token:
                 if token in flags:
@@ -193,6 +201,8 @@ def parse_args(
                     raise UsageError(f"expected key=value, got {token!r}")
             key, value = token.split("=", 1)
             key = key.lstrip("+")
+            if key in lists and not value.startswith("["):
+                value = f"[{value}]" if value else "[]"
             if key in strings:
                 OmegaConf.update(cfg, key, value if value not in ("", "null") else None,
                                  merge=False)

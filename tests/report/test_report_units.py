@@ -55,6 +55,8 @@ def test_parser_keeps_run_ids_verbatim_and_rejects_bad_keys():
     assert parse_args(ReplayConfig, "replay", ["run_id=x", "best"], flags=("best",)).best
     cfg = parse_args(ReportConfig, "report", ["experiment=a,b", "group_by=[domain.reg_coeff]"])
     assert cfg.experiment == "a,b" and list(cfg.group_by) == ["domain.reg_coeff"]
+    cfg = parse_args(ReportConfig, "report", ["experiment=a", "algos=sas,dsas", "domains=teleop"])
+    assert list(cfg.algos) == ["sas", "dsas"] and list(cfg.domains) == ["teleop"]
     with pytest.raises(UsageError, match="nope"):
         parse_args(ReportConfig, "report", ["experiment=a", "nope=1"])
     with pytest.raises(UsageError, match="grid_points"):
