@@ -8,8 +8,8 @@ defaults:
   - surrogate: occupancy
   - eval: local
   - optional tuning: ${algo}_${domain}
-  - experiment: null
   - _self_
+  - experiment: null   # last: an experiment bundle overrides everything above
 
 seed: 0
 budget: 10000          # total real evaluations (paper: 10,000)

@@ -26,7 +26,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         cfg = parse_args(ReportConfig, "report", argv)
         outcome = build_report(cfg)
-    except (UsageError, LookupError) as exc:
+    except (UsageError, LookupError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     print(f"report of {cfg.experiment}: {sum(len(g.runs) for g in outcome.groups)} runs, "

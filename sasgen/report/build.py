@@ -141,6 +141,10 @@ def build_report(cfg: DictConfig, *, client=None) -> ReportOutcome:
     import matplotlib
 
     matplotlib.use("Agg")
+    for key, allowed in (("heatmap_run", ("first_seed", "best")),
+                         ("heatmap_scale", ("range", "data"))):
+        if cfg[key] not in allowed:
+            raise ValueError(f"{key} must be one of {list(allowed)}, got {cfg[key]!r}")
     client = client or client_for(str(cfg.tracking_uri))
     experiments = experiments_of(cfg)
     if not experiments:

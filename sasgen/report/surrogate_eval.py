@@ -45,20 +45,43 @@ DatasetLoader = Callable[[str | os.PathLike], tuple[np.ndarray, np.ndarray]]
 
 
 def load_surrogate(path: str | os.PathLike, device: str = "cpu") -> Predictor:
-    """Loads a run's final surrogate (``surrogate/model.pt``) with ``SurrogateModel.load``.
+    """Loads a run's final surrogate (``surrogate/model.pt``, written by ``SurrogateModel.save``).
+
+    The checkpoint carries the model layout (``solution_dim``, ``occupancy_channels``,
+    ``objective_norm``, ``seed``) and its ``config``, so the model is rebuilt from the file alone
+    and the weights restored with ``load_state_dict`` (``SurrogateModel.load`` is an instance
+    method of an already built model). A ``load`` classmethod, if the API grows one, is used
+    directly.
 
     Raises:
         ImportError: When :mod:`sasgen.surrogates` is not available.
     """
+    import inspect
+
     try:
         from sasgen.surrogates import SurrogateModel
     except ImportError:
         from sasgen.surrogates.model import SurrogateModel
 
-    try:
-        return SurrogateModel.load(os.fspath(path), device=device)
-    except TypeError:  # a load() without a device argument
-        return SurrogateModel.load(os.fspath(path))
+    path = os.fspath(path)
+    if isinstance(inspect.getattr_static(SurrogateModel, "load", None), classmethod):
+        try:
+            return SurrogateModel.load(path, device=device)
+        except TypeError:  # a load() without a device argument
+            return SurrogateModel.load(path)
+    import torch
+
+    state = torch.load(path, map_location="cpu", weights_only=False)
+    model = SurrogateModel(
+        solution_dim=int(state["solution_dim"]),
+        occupancy_channels=int(state["occupancy_channels"]),
+        objective_norm=float(state["objective_norm"]),
+        cfg=state.get("config"),
+        device=device,
+        seed=int(state.get("seed", 0)),
+    )
+    model.load_state_dict(state)
+    return model
 
 
 def _pick(source: Any, keys: Sequence[str]) -> np.ndarray | None:

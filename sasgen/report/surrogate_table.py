@@ -223,7 +223,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         cfg = parse_args(SurrogateTableConfig, "surrogate_table", argv)
         outcome = build_surrogate_table(cfg)
-    except (UsageError, LookupError) as exc:
+    except (UsageError, LookupError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     except ImportError as exc:

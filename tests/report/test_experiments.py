@@ -72,9 +72,7 @@ def test_experiment_specific_settings():
 
 def test_experiment_sets_tracking_experiment():
     cfg = _compose(["experiment=main_baselines"])
-    if cfg.tracking.experiment != "paper-main":
-        pytest.xfail("conf/config.yaml lists _self_ after `experiment`, so the primary "
-                     "config's tracking.experiment wins; the scripts pass it explicitly")
+    assert cfg.tracking.experiment == "paper-main"
 
 
 def test_cli_cfg_job_composes():

@@ -1,0 +1,41 @@
+"""Deep surrogate model of SAS / DSAS (paper App. B; `search.md` §4, §6, §7).
+
+- :class:`SurrogateDataset`: every successful real evaluation with its own occupancy grids.
+- :class:`SurrogateModel`: occupancy predictor + downstream predictor (or the MLP ablation),
+  training with warm start, fast BatchNorm-folded inference, checkpoints.
+- :class:`SurrogateScorer`: inner-loop objective / measures (and batched Jacobians for DSAS).
+"""
+
+from sasgen.surrogates.dataset import SurrogateDataset
+from sasgen.surrogates.model import (
+    DEFAULT_CONFIG,
+    SurrogateError,
+    SurrogateModel,
+    merge_config,
+    resolve_device,
+)
+from sasgen.surrogates.networks import (
+    FastSurrogateNet,
+    MLPNet,
+    OccupancyNet,
+    PredictNet,
+    resolve_fusion,
+)
+from sasgen.surrogates.scoring import SurrogateJacobianScores, SurrogateScorer, SurrogateScores
+
+__all__ = [
+    "DEFAULT_CONFIG",
+    "FastSurrogateNet",
+    "MLPNet",
+    "OccupancyNet",
+    "PredictNet",
+    "SurrogateDataset",
+    "SurrogateError",
+    "SurrogateJacobianScores",
+    "SurrogateModel",
+    "SurrogateScorer",
+    "SurrogateScores",
+    "merge_config",
+    "resolve_device",
+    "resolve_fusion",
+]

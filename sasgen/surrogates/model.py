@@ -1,0 +1,541 @@
+"""The surrogate model: two-stage networks, their training and fast inference (`search.md` §6).
+
+:class:`SurrogateModel` owns the networks (:mod:`sasgen.surrogates.networks`), one optimizer per
+network (created once; warm start across outer iterations, `search.md` §6.3), the seeded torch
+generator that shuffles the training batches, and a BatchNorm-folded inference copy
+(:class:`~sasgen.surrogates.networks.FastSurrogateNet`) that is rebuilt after every training round.
+
+Training (`search.md` §6.3, App. B): the occupancy net for ``occ_epochs`` epochs with
+``KLDivLoss(reduction="batchmean")`` against each scenario's true grids; then, with the occupancy
+net frozen (eval mode, no gradients), the downstream net for ``pred_epochs`` epochs with
+``MSELoss`` on ``[objective / N, m1, m2]``, fed with the occupancy net's PREDICTED log-probabilities.
+"""
+
+from __future__ import annotations
+
+import copy
+import logging
+import math
+import os
+import time
+from collections.abc import Iterator, Mapping
+from typing import Any
+
+import numpy as np
+import torch
+from torch import nn
+
+from sasgen.surrogates.dataset import SurrogateDataset
+from sasgen.surrogates.networks import (
+    NUM_OUTPUTS,
+    FastSurrogateNet,
+    MLPNet,
+    OccupancyNet,
+    PredictNet,
+)
+
+__all__ = ["SurrogateError", "SurrogateModel", "DEFAULT_CONFIG", "merge_config", "resolve_device"]
+
+logger = logging.getLogger(__name__)
+
+
+class SurrogateError(RuntimeError):
+    """The surrogate cannot be trained or used (divergence, non-finite weights, bad device)."""
+
+
+DEFAULT_CONFIG: dict[str, Any] = {
+    "name": "occupancy",
+    # "occupancy": the paper's two-stage model; "mlp": no-occupancy ablation.
+    "model": "occupancy",
+    "architecture": {
+        "occupancy": {"hidden": [32, 16, 8]},
+        "predictor": {
+            # auto: early fusion for 1 occupancy channel (teleop SAPredictNet), late for 2
+            # (collaboration PredictNet), `search.md` §6.2.
+            "fusion": "auto",
+            "conv_channels": [16, 32, 64, 128],
+            "leaky_slope": 0.01,
+            "early": {"solution_hidden": [128], "fused_hidden": [256, 128]},
+            "late": {"solution_hidden": [128, 256, 128], "fused_hidden": []},
+        },
+        "mlp": {"hidden": [128, 256, 256, 256, 128]},
+    },
+    "training": {
+        "epochs": 100,
+        "occ_epochs": None,  # None = epochs
+        "pred_epochs": None,  # None = epochs
+        "lr": 1.0e-4,
+        "occ_lr": None,  # None = lr
+        "pred_lr": None,  # None = lr
+        "batch_size": 64,
+        "drop_last": True,
+        "optimizer": "adamw",  # adamw (reference code) | adam (paper text, no weight decay)
+        "weight_decay": 0.01,  # AdamW only
+        "betas": [0.9, 0.999],
+        "warm_start": True,  # keep weights + optimizer state across train() calls
+        "max_loss": 1.0e8,  # a batch loss above this (or non-finite) counts as divergence
+    },
+    "inference": {
+        "fast": True,  # BatchNorm-folded FastSurrogateNet; False = eager nets in eval mode
+        "dtype": "auto",  # auto | bfloat16 | float32 | float64: dtype of the convolutions
+        "channels_last": True,
+        "jacobian_dtype": "float32",  # float32 | float64: net used for autograd Jacobians
+        "num_threads": None,  # torch.set_num_threads at construction; None = leave as is
+        "max_batch": 8192,  # predict() processes larger inputs in chunks
+    },
+    "reproduce_metadata_bug": False,  # dataset option, `search.md` §6.4 (read by the caller)
+}
+
+
+def merge_config(cfg: Mapping[str, Any] | None) -> dict[str, Any]:
+    """Deep-merges a user config (dict or OmegaConf DictConfig) over :data:`DEFAULT_CONFIG`.
+
+    Raises:
+        ValueError: On keys that :data:`DEFAULT_CONFIG` does not know (typos), except below
+            ``architecture`` sub-blocks that are free-form.
+    """
+    if cfg is not None and not isinstance(cfg, dict):
+        try:
+            from omegaconf import OmegaConf
+
+            cfg = OmegaConf.to_container(cfg, resolve=True)  # type: ignore[assignment]
+        except Exception:  # noqa: BLE001 - any mapping works
+            cfg = dict(cfg)
+
+    def merge(base: dict[str, Any], over: Mapping[str, Any], path: str, strict: bool) -> dict:
+        out = copy.deepcopy(base)
+        for key, value in over.items():
+            if strict and key not in base:
+                raise ValueError(f"unknown surrogate config key {path}{key!r}")
+            if isinstance(value, Mapping) and isinstance(base.get(key), dict):
+                sub_strict = strict and not path.startswith("architecture")
+                out[key] = merge(base[key], value, f"{path}{key}.", sub_strict)
+            else:
+                out[key] = copy.deepcopy(value)
+        return out
+
+    return merge(DEFAULT_CONFIG, cfg or {}, "", True)
+
+
+def resolve_device(device: str | torch.device) -> torch.device:
+    """``"auto"`` -> CUDA if available else CPU; ``"cuda"`` without a GPU is an error."""
+    name = str(device)
+    if name == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    dev = torch.device(name)
+    if dev.type == "cuda" and not torch.cuda.is_available():
+        raise SurrogateError(
+            f"surrogate device {name!r} requested but CUDA is not available "
+            "(torch.cuda.is_available() is False); use device='cpu' or 'auto'"
+        )
+    if dev.type not in ("cpu", "cuda"):
+        raise SurrogateError(f"unsupported surrogate device {name!r} (auto | cpu | cuda)")
+    return dev
+
+
+_DTYPES = {"float32": torch.float32, "float64": torch.float64, "bfloat16": torch.bfloat16}
+
+
+def _conv_dtype(name: str, device: torch.device) -> torch.dtype:
+    if name == "auto":
+        if device.type == "cuda":
+            return torch.bfloat16 if torch.cuda.is_bf16_supported() else torch.float32
+        try:
+            return torch.bfloat16 if torch.ops.mkldnn._is_mkldnn_bf16_supported() else torch.float32
+        except Exception:  # noqa: BLE001
+            return torch.float32
+    if name not in _DTYPES:
+        raise ValueError(f"inference dtype must be auto|bfloat16|float32|float64, got {name!r}")
+    return _DTYPES[name]
+
+
+class SurrogateModel:
+    """Two-stage surrogate (or the MLP ablation) with training, prediction and checkpoints.
+
+    Args:
+        solution_dim: Model input size (9 teleop / collaboration, 11 human search).
+        occupancy_channels: Occupancy grids (1 teleop, 2 collaboration).
+        objective_norm: N; targets are ``search_objective / N`` (kept for bookkeeping).
+        cfg: Surrogate config (``conf/surrogate/*.yaml``), merged over :data:`DEFAULT_CONFIG`.
+        device: ``"auto"`` | ``"cpu"`` | ``"cuda"``.
+        seed: Seeds the weight initialization (without touching the global torch RNG) and the
+            batch-shuffling generator (the reference uses ``seed + 420``, `search.md` §6.3).
+    """
+
+    def __init__(
+        self,
+        *,
+        solution_dim: int,
+        occupancy_channels: int,
+        objective_norm: float,
+        cfg: Mapping[str, Any] | None = None,
+        device: str | torch.device = "auto",
+        seed: int = 0,
+    ):
+        self.cfg = merge_config(cfg)
+        self.kind = str(self.cfg["model"])
+        if self.kind not in ("occupancy", "mlp"):
+            raise ValueError(f"surrogate model must be 'occupancy' or 'mlp', got {self.kind!r}")
+        self.solution_dim = int(solution_dim)
+        self.occupancy_channels = int(occupancy_channels)
+        if self.kind == "occupancy" and self.occupancy_channels < 1:
+            raise ValueError("the occupancy surrogate needs occupancy_channels >= 1")
+        self.objective_norm = float(objective_norm)
+        self.device = resolve_device(device)
+        self.seed = int(seed)
+        train = self.cfg["training"]
+        self.occ_epochs = int(train["occ_epochs"] if train["occ_epochs"] is not None else train["epochs"])
+        self.pred_epochs = int(
+            train["pred_epochs"] if train["pred_epochs"] is not None else train["epochs"]
+        )
+        self.batch_size = int(train["batch_size"])
+        if self.batch_size < 2:
+            raise ValueError("batch_size must be >= 2 (BatchNorm needs 2 rows)")
+        inf = self.cfg["inference"]
+        if inf["num_threads"]:
+            torch.set_num_threads(int(inf["num_threads"]))
+        self.conv_dtype = _conv_dtype(str(inf["dtype"]), self.device)
+        self.jacobian_dtype = _DTYPES[str(inf["jacobian_dtype"])]
+        if self.jacobian_dtype == torch.bfloat16:
+            raise ValueError("jacobian_dtype must be float32 or float64")
+        self.generator = torch.Generator(device="cpu")
+        self.generator.manual_seed(self.seed)
+        self.rounds = 0  # completed train() calls
+        self._build(self.seed)
+        self._fast: FastSurrogateNet | None = None
+        self._grad_net: nn.Module | None = None
+
+    # -------------------------------------------------------------------------------- building
+
+    def _build(self, init_seed: int) -> None:
+        arch = self.cfg["architecture"]
+        with torch.random.fork_rng(devices=[]):
+            torch.manual_seed(init_seed)
+            if self.kind == "occupancy":
+                self.occ_net: OccupancyNet | None = OccupancyNet.from_config(
+                    arch["occupancy"], solution_dim=self.solution_dim, channels=self.occupancy_channels
+                )
+                self.pred_net: PredictNet | MLPNet = PredictNet.from_config(
+                    arch["predictor"], solution_dim=self.solution_dim, channels=self.occupancy_channels
+                )
+            else:
+                self.occ_net = None
+                self.pred_net = MLPNet.from_config(arch["mlp"], solution_dim=self.solution_dim)
+        if self.occ_net is not None:
+            self.occ_net.to(self.device)
+        self.pred_net.to(self.device)
+        train = self.cfg["training"]
+        lr = float(train["lr"])
+        occ_lr = float(train["occ_lr"]) if train["occ_lr"] is not None else lr
+        pred_lr = float(train["pred_lr"]) if train["pred_lr"] is not None else lr
+        self.occ_opt = self._optimizer(self.occ_net, occ_lr) if self.occ_net is not None else None
+        self.pred_opt = self._optimizer(self.pred_net, pred_lr)
+        self._fast = None
+        self._grad_net = None
+
+    def _optimizer(self, net: nn.Module, lr: float) -> torch.optim.Optimizer:
+        train = self.cfg["training"]
+        name = str(train["optimizer"]).lower()
+        betas = tuple(float(b) for b in train["betas"])
+        if name == "adamw":
+            return torch.optim.AdamW(
+                net.parameters(), lr=lr, betas=betas, weight_decay=float(train["weight_decay"])
+            )
+        if name == "adam":
+            return torch.optim.Adam(net.parameters(), lr=lr, betas=betas)
+        raise ValueError(f"optimizer must be 'adamw' or 'adam', got {name!r}")
+
+    def _nets(self) -> list[nn.Module]:
+        return [n for n in (self.occ_net, self.pred_net) if n is not None]
+
+    def _eval(self) -> None:
+        for net in self._nets():
+            net.eval()
+
+    def rebuild_fast(self) -> None:
+        """Re-folds the inference copies from the current weights (done after each train())."""
+        self._fast = None
+        self._grad_net = None
+
+    @property
+    def fast_net(self) -> FastSurrogateNet:
+        """BatchNorm-folded inference net (conv dtype / layout from the config)."""
+        if self._fast is None:
+            self._eval()
+            self._fast = FastSurrogateNet.from_eager(
+                occ=self.occ_net,
+                pred=self.pred_net,
+                conv_dtype=self.conv_dtype if self.conv_dtype != torch.float64 else None,
+                dtype=torch.float64 if self.conv_dtype == torch.float64 else torch.float32,
+                channels_last=bool(self.cfg["inference"]["channels_last"]),
+            ).to(self.device)
+        return self._fast
+
+    @property
+    def grad_net(self) -> nn.Module:
+        """Differentiable net for Jacobians: folded copy in ``jacobian_dtype`` (or the eager nets)."""
+        if self._grad_net is None:
+            self._eval()
+            if self.cfg["inference"]["fast"] or self.jacobian_dtype == torch.float64:
+                self._grad_net = FastSurrogateNet.from_eager(
+                    occ=self.occ_net, pred=self.pred_net, dtype=self.jacobian_dtype
+                ).to(self.device)
+            else:
+                self._grad_net = _EagerWrapper(self.occ_net, self.pred_net)
+        return self._grad_net
+
+    # -------------------------------------------------------------------------------- inference
+
+    def forward_tensor(self, x: torch.Tensor, *, differentiable: bool = False) -> torch.Tensor:
+        """Predicts ``(B, 3)`` for model inputs ``x`` (a tensor on :attr:`device`).
+
+        Args:
+            x: ``(B, solution_dim)`` model inputs (after ``domain.surrogate_input``).
+            differentiable: Use :attr:`grad_net` (autograd-friendly, ``jacobian_dtype``);
+                otherwise the fast inference path (call inside ``torch.inference_mode``).
+        """
+        if differentiable:
+            return self.grad_net(x)
+        if self.cfg["inference"]["fast"]:
+            return self.fast_net(x)
+        self._eval()
+        return _EagerWrapper(self.occ_net, self.pred_net)(x.float())
+
+    def _predict_chunks(self, fn, solutions: np.ndarray) -> np.ndarray:
+        x = np.asarray(solutions, dtype=np.float32)
+        if x.ndim != 2 or x.shape[1] != self.solution_dim:
+            raise ValueError(f"solutions must have shape (B, {self.solution_dim}), got {x.shape}")
+        step = int(self.cfg["inference"]["max_batch"])
+        outs = []
+        with torch.inference_mode():
+            for i in range(0, max(len(x), 1), step):
+                xt = torch.as_tensor(x[i : i + step], device=self.device)
+                if len(xt) == 0:
+                    break
+                outs.append(fn(xt).double().cpu().numpy())
+        if not outs:
+            return np.zeros((0, NUM_OUTPUTS))
+        return np.concatenate(outs, axis=0)
+
+    def predict(self, solutions: np.ndarray) -> np.ndarray:
+        """``[objective / N, m1, m2]`` ``(B, 3)`` float64 for model inputs ``(B, d)`` (eval mode).
+
+        Rows are independent. Non-finite outputs are returned as they are (see
+        :class:`~sasgen.surrogates.scoring.SurrogateScorer` for the masking).
+        """
+        return self._predict_chunks(lambda xt: self.forward_tensor(xt), solutions)
+
+    def predict_eager(self, solutions: np.ndarray) -> np.ndarray:
+        """Reference prediction with the eager (unfolded, float32) nets in eval mode."""
+        self._eval()
+        wrapper = _EagerWrapper(self.occ_net, self.pred_net)
+        return self._predict_chunks(lambda xt: wrapper(xt.float()), solutions)
+
+    def predict_occupancy(self, solutions: np.ndarray) -> np.ndarray:
+        """Predicted occupancy PROBABILITIES ``(B, C, 32, 32)`` (eager nets, eval mode)."""
+        if self.occ_net is None:
+            raise SurrogateError("the mlp surrogate has no occupancy stage")
+        self.occ_net.eval()
+        x = np.asarray(solutions, dtype=np.float32).reshape(-1, self.solution_dim)
+        with torch.inference_mode():
+            out = self.occ_net(torch.as_tensor(x, device=self.device)).exp()
+        return out.cpu().numpy()
+
+    # -------------------------------------------------------------------------------- training
+
+    def _batches(self, n: int) -> Iterator[torch.Tensor]:
+        """One epoch of shuffled index batches (DataLoader semantics, `search.md` §6.3)."""
+        perm = torch.randperm(n, generator=self.generator).to(self.device)
+        if n <= self.batch_size:
+            yield perm  # smaller than one batch: one batch of all data
+            return
+        stop = n - n % self.batch_size if self.cfg["training"]["drop_last"] else n
+        for i in range(0, stop, self.batch_size):
+            idx = perm[i : i + self.batch_size]
+            if len(idx) >= 2:  # BatchNorm cannot train on one row
+                yield idx
+
+    def _snapshot(self) -> dict[str, Any]:
+        return copy.deepcopy(self.state_dict(include_config=False))
+
+    def _check_loss(self, loss: torch.Tensor, stage: str, epoch: int, good: dict) -> float:
+        value = float(loss.detach())
+        if not math.isfinite(value) or value > float(self.cfg["training"]["max_loss"]):
+            self.load_state_dict(good)
+            raise SurrogateError(
+                f"surrogate {stage} training diverged (loss={value!r} at epoch {epoch}); "
+                "restored the weights from before this training round"
+            )
+        return value
+
+    def train(self, dataset: SurrogateDataset) -> dict[str, Any]:
+        """Trains on the WHOLE dataset (`search.md` §6.3); warm start unless configured off.
+
+        Args:
+            dataset: All successful evaluations so far.
+
+        Returns:
+            Losses and counts: ``occ_loss`` / ``pred_loss`` (mean batch loss of the last epoch),
+            ``occ_loss_first`` / ``pred_loss_first`` (first epoch), ``n_samples``,
+            ``batches_per_epoch``, ``time_s``; ``skipped`` is True with fewer than 2 samples.
+
+        Raises:
+            SurrogateError: On a non-finite / exploding loss or non-finite weights; the model is
+                then restored to its state before this call.
+        """
+        n = len(dataset)
+        if n < 2:
+            logger.warning("surrogate training skipped: %d sample(s) (BatchNorm needs 2)", n)
+            return {"skipped": True, "n_samples": n}
+        if dataset.solution_dim != self.solution_dim:
+            raise ValueError("dataset solution_dim does not match the model")
+        if self.kind == "occupancy" and dataset.occupancy_channels != self.occupancy_channels:
+            raise ValueError("dataset occupancy_channels does not match the model")
+        t0 = time.perf_counter()
+        if not self.cfg["training"]["warm_start"] and self.rounds > 0:
+            gen_state = self.generator.get_state()
+            self._build(self.seed + 7919 * self.rounds)
+            self.generator.set_state(gen_state)
+        good = self._snapshot()
+        x = torch.as_tensor(dataset.inputs, device=self.device)
+        y = torch.as_tensor(dataset.targets, device=self.device)
+        out: dict[str, Any] = {"skipped": False, "n_samples": n}
+
+        grid_pred = None
+        if self.occ_net is not None:
+            grids = torch.as_tensor(dataset.grids, device=self.device)
+            kl = nn.KLDivLoss(reduction="batchmean")
+            self.occ_net.train()
+            for epoch in range(1, self.occ_epochs + 1):
+                losses = []
+                for idx in self._batches(n):
+                    loss = kl(self.occ_net(x[idx]), grids[idx])
+                    losses.append(self._check_loss(loss, "occupancy", epoch, good))
+                    self.occ_opt.zero_grad(set_to_none=True)
+                    loss.backward()
+                    self.occ_opt.step()
+                self._record(out, "occ", epoch, losses)
+            self.occ_net.eval()
+            # The frozen (eval-mode) occupancy net is row-independent, so its predictions can be
+            # computed once instead of once per batch and epoch (same values).
+            with torch.no_grad():
+                grid_pred = torch.cat(
+                    [self.occ_net(x[i : i + 4096]) for i in range(0, n, 4096)], dim=0
+                )
+
+        mse = nn.MSELoss()
+        self.pred_net.train()
+        for epoch in range(1, self.pred_epochs + 1):
+            losses = []
+            for idx in self._batches(n):
+                if grid_pred is not None:
+                    pred = self.pred_net(x[idx], grid_pred[idx])
+                else:
+                    pred = self.pred_net(x[idx])
+                loss = mse(pred, y[idx])
+                losses.append(self._check_loss(loss, "downstream", epoch, good))
+                self.pred_opt.zero_grad(set_to_none=True)
+                loss.backward()
+                self.pred_opt.step()
+            self._record(out, "pred", epoch, losses)
+        self._eval()
+
+        if not self._all_finite():
+            self.load_state_dict(good)
+            raise SurrogateError(
+                "surrogate weights became non-finite; restored the weights from before this round"
+            )
+        self.rounds += 1
+        self.rebuild_fast()
+        out["batches_per_epoch"] = len(self._batch_sizes(n))
+        out["time_s"] = time.perf_counter() - t0
+        return out
+
+    def _batch_sizes(self, n: int) -> list[int]:
+        if n <= self.batch_size:
+            return [n]
+        full, rest = divmod(n, self.batch_size)
+        keep_rest = rest >= 2 and not self.cfg["training"]["drop_last"]
+        return [self.batch_size] * full + ([rest] if keep_rest else [])
+
+    @staticmethod
+    def _record(out: dict[str, Any], stage: str, epoch: int, losses: list[float]) -> None:
+        mean = float(np.mean(losses)) if losses else math.nan
+        if epoch == 1:
+            out[f"{stage}_loss_first"] = mean
+        out[f"{stage}_loss"] = mean
+        out[f"{stage}_epochs"] = epoch
+
+    def _all_finite(self) -> bool:
+        for net in self._nets():
+            for t in list(net.parameters()) + list(net.buffers()):
+                if t.is_floating_point() and not bool(torch.isfinite(t).all()):
+                    return False
+        return True
+
+    # -------------------------------------------------------------------------------- state
+
+    def state_dict(self, *, include_config: bool = True) -> dict[str, Any]:
+        """Networks, optimizers, generator state and counters (`search.md` §8 ``reload_em.pth``)."""
+        state: dict[str, Any] = {
+            "kind": self.kind,
+            "solution_dim": self.solution_dim,
+            "occupancy_channels": self.occupancy_channels,
+            "objective_norm": self.objective_norm,
+            "seed": self.seed,
+            "rounds": self.rounds,
+            "pred_net": self.pred_net.state_dict(),
+            "pred_opt": self.pred_opt.state_dict(),
+            "generator": self.generator.get_state(),
+        }
+        if self.occ_net is not None:
+            state["occ_net"] = self.occ_net.state_dict()
+            state["occ_opt"] = self.occ_opt.state_dict()
+        if include_config:
+            state["config"] = copy.deepcopy(self.cfg)
+        return state
+
+    def load_state_dict(self, state: Mapping[str, Any]) -> None:
+        """Restores :meth:`state_dict` output (same architecture required)."""
+        for key in ("kind", "solution_dim", "occupancy_channels"):
+            if key in state and state[key] != getattr(self, key):
+                raise SurrogateError(
+                    f"checkpoint {key}={state[key]!r} does not match the model ({getattr(self, key)!r})"
+                )
+        self.pred_net.load_state_dict(state["pred_net"])
+        self.pred_opt.load_state_dict(state["pred_opt"])
+        if self.occ_net is not None:
+            self.occ_net.load_state_dict(state["occ_net"])
+            self.occ_opt.load_state_dict(state["occ_opt"])
+        self.generator.set_state(state["generator"].clone().cpu())
+        self.rounds = int(state.get("rounds", self.rounds))
+        self._eval()
+        self.rebuild_fast()
+
+    def save(self, path: str | os.PathLike) -> None:
+        """Writes :meth:`state_dict` with ``torch.save`` (atomically: temporary file + rename)."""
+        path = os.fspath(path)
+        tmp = f"{path}.tmp"
+        torch.save(self.state_dict(), tmp)
+        os.replace(tmp, path)
+
+    def load(self, path: str | os.PathLike) -> SurrogateModel:
+        """Loads a file written by :meth:`save` into this model; returns self."""
+        state = torch.load(os.fspath(path), map_location=self.device, weights_only=False)
+        self.load_state_dict(state)
+        return self
+
+
+class _EagerWrapper(nn.Module):
+    """``pred(x, occ(x))`` (or ``mlp(x)``) as one module; the nets must be in eval mode."""
+
+    def __init__(self, occ: OccupancyNet | None, pred: PredictNet | MLPNet):
+        super().__init__()
+        self.occ = occ
+        self.pred = pred
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        x = x.float()
+        if self.occ is None:
+            return self.pred(x)
+        return self.pred(x, self.occ(x))
