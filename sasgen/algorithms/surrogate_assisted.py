@@ -13,6 +13,7 @@ from __future__ import annotations
 import logging
 import math
 import time
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -67,6 +68,12 @@ def surrogate_errors(
         m["surrogate/cell_hit"] = float(np.mean(np.all(p_idx == t_idx, axis=1)))
         m["surrogate/cell_manhattan"] = float(np.mean(np.abs(p_idx - t_idx).sum(axis=1)))
     return m
+
+
+class _EmptyArchiveRestart(Exception):
+    def __init__(self, itr: int, nonfinite: int) -> None:
+        super().__init__(itr)
+        self.itr, self.nonfinite = itr, nonfinite
 
 
 class SurrogateAssistedSearch(SearchAlgorithm):
@@ -212,9 +219,21 @@ class SurrogateAssistedSearch(SearchAlgorithm):
 
         scorer = SurrogateScorer(self.model, self.domain)
         scheduler = self._make_scheduler()
-        nonfinite = 0
-        with single_blas_thread():
-            nonfinite = self._run_inner(scheduler, scorer)
+        stopped_early = 0.0
+        with single_blas_thread(), warnings.catch_warnings():
+            # pyribs warns on every tell while the surrogate archive is still empty (all
+            # predictions below threshold_min); that is expected early on.
+            warnings.filterwarnings("ignore", message=".*was empty before adding solutions.*")
+            try:
+                nonfinite = self._run_inner(scheduler, scorer)
+            except _EmptyArchiveRestart as exc:
+                # An emitter restart samples the archive; with an empty surrogate archive pyribs
+                # raises IndexError. Stop this inner loop; the outer loop falls back to uniform
+                # samples if nothing was found.
+                nonfinite, stopped_early = exc.nonfinite, 1.0
+                self.totals["empty_archive_restarts"] = self.totals.get("empty_archive_restarts", 0) + 1
+                log.warning("inner loop stopped at iteration %d: restart on an empty surrogate "
+                            "archive", exc.itr)
         zero = sum(getattr(e, "zero_parent_events", 0) for e in scheduler.emitters)
         self.totals["zero_parent"] += zero
         stats = self.surrogate_archive.stats
@@ -225,25 +244,36 @@ class SurrogateAssistedSearch(SearchAlgorithm):
             "inner/zero_parent_events": float(zero),
             "inner/nonfinite_predictions": float(nonfinite),
             "inner/restarts": float(sum(getattr(e, "restarts", 0) for e in scheduler.emitters)),
+            "inner/stopped_early": stopped_early,
         }
 
     def _run_inner(self, scheduler: Scheduler, scorer) -> int:
         """``inner_itrs`` iterations of ask (+ DQD ask) -> surrogate -> tell; returns #non-finite."""
         nonfinite = 0
-        for _ in range(int(self.algo_cfg.inner_itrs)):
-            if self.dqd:
-                sols = scheduler.ask_dqd()
-                obj, meas, jac, finite = scorer.score_with_jacobian(sols)
-                obj, meas, nb = self._guard(obj, meas, finite)
-                jac = np.where(np.isfinite(jac), jac, 0.0)
-                nonfinite += nb
-                scheduler.tell_dqd(obj, meas, jac)
-            sols = scheduler.ask()
-            obj, meas, finite = scorer.score(sols)
-            obj, meas, nb = self._guard(obj, meas, finite)
-            nonfinite += nb
-            scheduler.tell(obj, meas)
+        for itr in range(int(self.algo_cfg.inner_itrs)):
+            try:
+                nonfinite += self._inner_step(scheduler, scorer)
+            except IndexError as exc:
+                if self.surrogate_archive.empty:
+                    raise _EmptyArchiveRestart(itr, nonfinite) from exc
+                raise
         return nonfinite
+
+    def _inner_step(self, scheduler: Scheduler, scorer) -> int:
+        """One inner iteration (`search.md` §4); returns the number of non-finite predictions."""
+        nonfinite = 0
+        if self.dqd:
+            sols = scheduler.ask_dqd()
+            obj, meas, jac, finite = scorer.score_with_jacobian(sols)
+            obj, meas, nb = self._guard(obj, meas, finite)
+            jac = np.where(np.isfinite(jac), jac, 0.0)
+            nonfinite += nb
+            scheduler.tell_dqd(obj, meas, jac)
+        sols = scheduler.ask()
+        obj, meas, finite = scorer.score(sols)
+        obj, meas, nb = self._guard(obj, meas, finite)
+        scheduler.tell(obj, meas)
+        return nonfinite + nb
 
     # ------------------------------------------------------------------ artifacts
 

@@ -1,0 +1,94 @@
+"""SAS and DSAS outer loop end to end with tiny sizes (teleop and collab1), determinism."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from support import compose_config
+from sasgen.run import run
+from sasgen.tracking import MemorySink
+
+TINY = ["algo.inner_itrs=4", "algo.initial_sols=24", "surrogate.training.epochs=2",
+        "progress=false", "tracking.enabled=false", "device=cpu"]
+
+
+def _run(tmp_path, overrides, name="run"):
+    mem = MemorySink()
+    result = run(compose_config(TINY + overrides), output_dir=tmp_path / name, extra_sinks=[mem])
+    return result, mem
+
+
+@pytest.mark.parametrize("algo", ["sas", "dsas"])
+@pytest.mark.parametrize("domain, budget", [("teleop", 60), ("collab1", 40)])
+def test_outer_loop_end_to_end(tmp_path, algo, domain, budget):
+    result, mem = _run(tmp_path, [f"algo={algo}", f"domain={domain}", f"budget={budget}", "seed=1"])
+    a = result.algorithm
+    assert a.evals == budget  # stops at exactly the budget
+    batches = [m["evals/batch"] for _, m in mem.metrics if "evals/batch" in m]
+    assert batches[0] == 24 and sum(batches) == budget
+    # every successful real evaluation joined the dataset with its own grids
+    assert len(a.dataset) == budget - a.failed
+    grids = a.dataset.grids
+    assert grids.shape[1:] == (a.domain.occupancy_channels, 32, 32)
+    np.testing.assert_allclose(grids.sum(axis=(2, 3)), 1.0, atol=1e-5)
+    assert len({g.tobytes() for g in grids}) > len(grids) // 2  # not one grid per batch
+    # surrogate diagnostics were logged on the evaluated picks
+    keys = set().union(*(m.keys() for _, m in mem.metrics[2:]))
+    for key in ("surrogate/mae_objective", "surrogate/cell_hit", "surrogate/cell_manhattan",
+                "surrogate/picks", "surrogate_archive/num_elites", "time/inner_s",
+                "inner/zero_parent_events"):
+        assert key in keys, key
+    # downsampling: picks <= number of downsample cells
+    picks = [m["surrogate/picks"] for _, m in mem.metrics if "surrogate/picks" in m]
+    assert max(picks) <= int(np.prod(a.domain.downsample_dims))
+    assert (result.output_dir / "surrogate" / "model.pt").exists()
+    assert (result.output_dir / "surrogate" / "dataset.npz").exists()
+
+
+def test_same_seed_same_archive_on_cpu(tmp_path):
+    args = ["algo=dsas", "domain=teleop", "budget=50", "seed=7"]
+    a, _ = _run(tmp_path, args, "a")
+    b, _ = _run(tmp_path, args, "b")
+
+    def frame(r):
+        df = pd.DataFrame(r.algorithm.final_archive.data(return_type="pandas"))
+        return df.sort_values("index").reset_index(drop=True)
+
+    pd.testing.assert_frame_equal(frame(a), frame(b))
+
+
+def test_surrogate_run_resumes_from_checkpoint(tmp_path):
+    """A checkpoint holds the surrogate, its optimizers and the dataset: resuming a finished
+    iteration reproduces the uninterrupted run."""
+    import shutil
+
+    from sasgen.checkpoint import CHECKPOINT_NAME
+
+    args = ["algo=sas", "domain=teleop", "budget=70", "seed=3"]
+    full, _ = _run(tmp_path, args, "full")
+    # re-run only up to the first outer iteration (budget check), then continue with resume
+    partial_dir = tmp_path / "partial"
+    cfg = compose_config(TINY + args)
+    from sasgen.algorithms.base import SearchAlgorithm
+    from sasgen.checkpoint import config_fingerprint, save_checkpoint
+    from sasgen.domains import build_domain
+    from sasgen.eval import build_evaluator
+    from sasgen.run import build_algorithm
+
+    domain = build_domain(cfg.domain)
+    algo: SearchAlgorithm = build_algorithm(cfg, domain)
+    with build_evaluator(cfg.eval, cfg.domain) as ev:
+        algo.iterate(ev)
+        algo.iterate(ev)
+    partial_dir.mkdir()
+    save_checkpoint(partial_dir, {"algo": algo, "run_id": None,
+                                  "fingerprint": config_fingerprint(cfg)})
+    assert (partial_dir / CHECKPOINT_NAME).exists()
+    resumed = run(compose_config(TINY + args + [f"resume={partial_dir}"]), output_dir=tmp_path / "x")
+    a = pd.DataFrame(full.algorithm.final_archive.data(return_type="pandas"))
+    b = pd.DataFrame(resumed.algorithm.final_archive.data(return_type="pandas"))
+    pd.testing.assert_frame_equal(a.sort_values("index").reset_index(drop=True),
+                                  b.sort_values("index").reset_index(drop=True))
+    shutil.rmtree(partial_dir)
