@@ -92,3 +92,34 @@ def test_surrogate_run_resumes_from_checkpoint(tmp_path):
     pd.testing.assert_frame_equal(a.sort_values("index").reset_index(drop=True),
                                   b.sort_values("index").reset_index(drop=True))
     shutil.rmtree(partial_dir)
+
+
+def test_nonfinite_predictions_are_counted_never_inserted(tmp_path, monkeypatch):
+    """A surrogate that returns NaN for part of a batch: counted, kept out of the archive."""
+    from sasgen.surrogates import SurrogateScorer
+
+    original = SurrogateScorer.score
+
+    def half_nan(self, solutions):
+        out = original(self, solutions)
+        obj = out.objective.copy()
+        obj[::2] = np.nan
+        return type(out)(obj, out.measures, out.finite & np.isfinite(obj))
+
+    monkeypatch.setattr(SurrogateScorer, "score", half_nan)
+    result, mem = _run(tmp_path, ["algo=sas", "domain=teleop", "budget=40", "seed=2"])
+    counts = [m["inner/nonfinite_predictions"] for _, m in mem.metrics
+              if "inner/nonfinite_predictions" in m]
+    assert counts and all(c == 4 * 148 for c in counts)  # 4 itrs x every 2nd of 8 x 37
+    archive = result.algorithm.surrogate_archive.data()
+    assert np.all(np.isfinite(archive["objective"]))
+    assert result.algorithm.evals == 40
+
+
+def test_progress_bar_is_silent_without_a_terminal():
+    from sasgen.tracking import Progress
+
+    bar = Progress(total=10, enabled=True)  # pytest captures stderr: not a TTY
+    assert not bar.active
+    bar.update(3, qd=1.0)
+    bar.close()
