@@ -17,7 +17,8 @@ teleop-like (1 channel) and collaboration-like (2 channels) dataset, then prints
 The machine may be shared: every figure is the MINIMUM over many short rounds (best case), with
 the median in brackets.
 
-    python benchmarks/surrogate_speed.py [--epochs 20] [--threads 2] [--pyribs] [--quick]
+    python benchmarks/surrogate_speed.py [--epochs 15] [--threads 2] [--pyribs] [--quick]
+        [--cache DIR] [--wait-quiet 120]
 """
 
 from __future__ import annotations
@@ -117,6 +118,28 @@ def bench(fn, *, rounds: int = 30, calls: int = 5) -> tuple[float, float]:
             fn()
         times.append((time.perf_counter() - t0) / calls)
     return min(times), statistics.median(times)
+
+
+def load_probe() -> float:
+    """ms per 512x512 float32 matmul (current thread setting): a quick contention indicator."""
+    a = torch.randn(512, 512)
+    best = float("inf")
+    for _ in range(5):
+        t0 = time.perf_counter()
+        for _ in range(20):
+            a @ a
+        best = min(best, (time.perf_counter() - t0) / 20 * 1e3)
+    return best
+
+
+def wait_quiet(threshold_ms: float, timeout_s: float) -> float:
+    """Waits (up to ``timeout_s``) until :func:`load_probe` is below ``threshold_ms``."""
+    t_end = time.time() + timeout_s
+    probe = load_probe()
+    while probe > threshold_ms and time.time() < t_end:
+        time.sleep(2.0)
+        probe = load_probe()
+    return probe
 
 
 def fmt(t: tuple[float, float]) -> str:
@@ -234,11 +257,20 @@ def pyribs_loop(scorer, domain, *, dqd: bool, iters: int) -> tuple[float, float]
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--epochs", type=int, default=20, help="training epochs per net")
-    ap.add_argument("--samples", type=int, default=1000)
+    ap.add_argument("--epochs", type=int, default=15, help="training epochs per net")
+    ap.add_argument("--samples", type=int, default=800)
+    ap.add_argument("--cache", default=None, help="directory to cache the trained models in")
     ap.add_argument("--threads", type=int, default=None, help="torch.set_num_threads")
     ap.add_argument("--pyribs", action="store_true", help="also time the real inner loop")
     ap.add_argument("--quick", action="store_true", help="fewer rounds (noisier)")
+    ap.add_argument(
+        "--wait-quiet",
+        type=float,
+        default=0.0,
+        metavar="S",
+        help="wait up to S seconds for a quiet machine before each timing block",
+    )
+    ap.add_argument("--quiet-ms", type=float, default=2.0, help="load-probe threshold (ms)")
     args = ap.parse_args()
     if args.threads:
         torch.set_num_threads(args.threads)
@@ -268,18 +300,29 @@ def main() -> None:
             device="cpu",
             seed=0,
         )
-        t0 = time.perf_counter()
-        losses = model.train(ds)
-        print(
-            f"\n== {name}-like (C={channels}, d={dim}): trained {args.epochs}+{args.epochs} "
-            f"epochs on {args.samples} in {time.perf_counter() - t0:.1f} s "
-            f"(occ KL {losses['occ_loss']:.3f}, pred MSE {losses['pred_loss']:.5f})"
-        )
+        cache = Path(args.cache) / f"{name}_{args.samples}_{args.epochs}.pt" if args.cache else None
+        if cache is not None and cache.exists():
+            model.load(cache)
+            print(f"\n== {name}-like (C={channels}, d={dim}): loaded {cache}")
+        else:
+            t0 = time.perf_counter()
+            losses = model.train(ds)
+            print(
+                f"\n== {name}-like (C={channels}, d={dim}): trained {args.epochs}+{args.epochs} "
+                f"epochs on {args.samples} in {time.perf_counter() - t0:.1f} s "
+                f"(occ KL {losses['occ_loss']:.3f}, pred MSE {losses['pred_loss']:.5f})"
+            )
+            if cache is not None:
+                cache.parent.mkdir(parents=True, exist_ok=True)
+                model.save(cache)
         variants = {
             "fast float32": {"dtype": "float32", "channels_last": False},
             "fast float32 cl": {"dtype": "float32", "channels_last": True},
             "fast bfloat16 cl": {"dtype": "bfloat16", "channels_last": True},
         }
+        if args.wait_quiet:
+            wait_quiet(args.quiet_ms, args.wait_quiet)
+        print(f"  load probe (512^2 matmul): {load_probe():.2f} ms (higher = machine busier)")
         ref = model.predict_eager(x_test)
         xb = x_test[:BATCH].astype(np.float32)
         t_eager = bench(lambda: model.predict_eager(xb), rounds=rounds)

@@ -141,7 +141,9 @@ class AlgoConfig:
     inner_itrs: int = 10_000
     initial_sols: int = 100
     downsample: bool = True
-    zero_parent: str = "keep"  # what to do on the GAE zero-parent quirk: keep | skip
+    # CMA-MAEGA zero-parent quirk (`search.md` §4): "skip" keeps the solution point when no
+    # candidate entered the archive (default, a fix); "keep" jumps to the origin as pyribs does.
+    zero_parent: str = "skip"
 
 
 @dataclasses.dataclass

@@ -15,3 +15,6 @@ normalize_grad: true
 inner_itrs: 10000
 initial_sols: 100
 downsample: true
+# search.md §4 quirk: with 'filter' selection and lr 1 an iteration without any new elite
+# sends the solution point to the origin. skip (default): stay put; keep: pyribs behaviour.
+zero_parent: skip

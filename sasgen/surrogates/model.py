@@ -77,7 +77,7 @@ DEFAULT_CONFIG: dict[str, Any] = {
     },
     "inference": {
         "fast": True,  # BatchNorm-folded FastSurrogateNet; False = eager nets in eval mode
-        "dtype": "auto",  # auto | bfloat16 | float32 | float64: dtype of the convolutions
+        "dtype": "float32",  # float32 | bfloat16 | float64 | auto: dtype of the convolutions
         "channels_last": True,
         "jacobian_dtype": "float32",  # float32 | float64: net used for autograd Jacobians
         "num_threads": None,  # torch.set_num_threads at construction; None = leave as is

@@ -515,14 +515,16 @@ class FastSurrogateNet(nn.Module):
         ((w, b),) = self._layers("occ_last")
         z = self._conv(h, w, b, stride=1, padding=1, act=None)
         bsz, c4, hh, ww = z.shape
-        if self.channels_last:
-            # NHWC memory: (B, H, W, 4C) is contiguous; reduce each grid's 4 phases x H x W
-            # cells without transposing the tensor.
-            zp = z.permute(0, 2, 3, 1).to(self.dtype).reshape(bsz, hh * ww, self.channels, 4)
-            zp = zp - torch.logsumexp(zp, dim=(1, 3), keepdim=True)
+        if self.channels_last and self.channels == 1:
+            # NHWC memory with one grid: (B, H, W, 4) is one contiguous block per sample.
+            zp = z.permute(0, 2, 3, 1).to(self.dtype).reshape(bsz, hh * ww * 4)
+            zp = torch.log_softmax(zp, dim=1)
             return zp.to(self.conv_dtype).reshape(bsz, hh, ww, c4).permute(0, 3, 1, 2)
+        # Several grids: reductions over NHWC with a stride are slow on CPU; going through the
+        # NCHW layout (one copy each way) is cheaper.
         zc = z.contiguous().to(self.dtype).view(bsz, self.channels, 4 * hh * ww)
-        return torch.log_softmax(zc, dim=2).to(self.conv_dtype).view(bsz, c4, hh, ww)
+        g = torch.log_softmax(zc, dim=2).to(self.conv_dtype).view(bsz, c4, hh, ww)
+        return g.contiguous(memory_format=torch.channels_last) if self.channels_last else g
 
     def occupancy(self, x: torch.Tensor) -> torch.Tensor:
         """Log-occupancy grids ``(B, C, 32, 32)`` (``self.dtype``), like ``OccupancyNet.forward``."""

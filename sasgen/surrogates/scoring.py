@@ -124,7 +124,7 @@ class SurrogateScorer:
         model = self.model
         with torch.inference_mode():
             reg, extra = self._analytic(x)
-            inp = self._model_input(x).to(device=model.device, dtype=torch.float32)
+            inp = self._model_input(x).to(device=model.device)  # the net casts to its dtype
             y = model.forward_tensor(inp).double().cpu().numpy()
         return SurrogateScores(*self._assemble(y, reg.numpy(), extra.numpy()))
 

@@ -12,15 +12,14 @@ from surrogate_helpers import synthetic
 FAST_TRAIN = {"training": {"epochs": 3, "batch_size": 16}}
 
 
-def make(channels=1, dim=9, cfg=FAST_TRAIN, seed=0, **kw):
+def make(channels=1, dim=9, cfg=FAST_TRAIN, seed=0, device="cpu"):
     return SurrogateModel(
         solution_dim=dim,
         occupancy_channels=channels,
         objective_norm=10.0,
         cfg=cfg,
-        device="cpu",
+        device=device,
         seed=seed,
-        **kw,
     )
 
 
@@ -117,9 +116,9 @@ def test_warm_start_keeps_optimizer_state():
     model = make()
     ds = dataset(n=32)
     model.train(ds)
-    steps = model.pred_opt.state_dict()["state"][0]["step"]
+    steps = float(model.pred_opt.state_dict()["state"][0]["step"])
     model.train(ds)
-    assert model.pred_opt.state_dict()["state"][0]["step"] == 2 * steps
+    assert float(model.pred_opt.state_dict()["state"][0]["step"]) == 2 * steps
     assert model.rounds == 2
 
 

@@ -1,0 +1,121 @@
+"""SurrogateScorer: inner-loop values and batched Jacobians (`search.md` §4, §7)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from sasgen.surrogates import SurrogateModel, SurrogateScorer
+from surrogate_helpers import TELEOP_HI, TELEOP_LO, CollabLikeDomain, TeleopLikeDomain, randomize_batchnorm
+
+F64 = {"inference": {"dtype": "float64", "jacobian_dtype": "float64"}}
+
+
+def model_for(domain, cfg=None, seed=0):
+    model = SurrogateModel(
+        solution_dim=domain.solution_dim,
+        occupancy_channels=domain.occupancy_channels,
+        objective_norm=domain.objective_norm,
+        cfg=cfg,
+        device="cpu",
+        seed=seed,
+    )
+    randomize_batchnorm(model.occ_net, model.pred_net, seed=seed)
+    model.rebuild_fast()
+    return model
+
+
+def raw_batch(domain, n, seed=0):
+    rng = np.random.default_rng(seed)
+    if isinstance(domain, TeleopLikeDomain):
+        lo, hi = np.array(TELEOP_LO), np.array(TELEOP_HI)
+        return rng.uniform(lo - 0.05, hi + 0.05, size=(n, 9))  # some rows outside the box
+    return rng.uniform(-0.2, 0.9, size=(n, domain.solution_dim))
+
+
+def full_function(scorer, raw):
+    """The scored outputs as one (B, 1 + measure_dim) array."""
+    obj, meas, _ = scorer.score(raw)
+    return np.concatenate([obj[:, None], meas], axis=1)
+
+
+@pytest.mark.parametrize("domain", [TeleopLikeDomain(), CollabLikeDomain(9), CollabLikeDomain(11)])
+def test_score_values(domain):
+    model = model_for(domain)
+    scorer = SurrogateScorer(model, domain)
+    raw = raw_batch(domain, 12)
+    obj, meas, finite = scorer.score(raw)
+    extra_dim = 0 if isinstance(domain, TeleopLikeDomain) else 3
+    assert obj.shape == (12,) and meas.shape == (12, 2 + extra_dim) and finite.all()
+    x = torch.as_tensor(raw)
+    y = model.predict(domain.surrogate_input(raw.copy()))
+    reg = domain.surrogate_regularization(x.clone()).numpy()
+    np.testing.assert_allclose(obj, y[:, 0] - reg, atol=1e-6)
+    np.testing.assert_allclose(meas[:, :2], y[:, 1:3], atol=1e-6)
+    np.testing.assert_allclose(meas[:, 2:], domain.surrogate_extra_measures(x).numpy(), atol=1e-12)
+    assert raw[0, 0] != 0  # the caller's array was not zeroed in place
+
+
+@pytest.mark.parametrize("domain", [TeleopLikeDomain(), CollabLikeDomain(9), CollabLikeDomain(11)])
+def test_jacobian_matches_finite_differences(domain):
+    scorer = SurrogateScorer(model_for(domain, F64), domain)
+    raw = raw_batch(domain, 5, seed=1)
+    obj, meas, jac, finite = scorer.score_with_jacobian(raw)
+    assert jac.shape == (5, 1 + scorer.measure_dim, domain.solution_dim) and finite.all()
+    base = full_function(scorer, raw)
+    np.testing.assert_allclose(obj, base[:, 0], atol=1e-10)
+    np.testing.assert_allclose(meas, base[:, 1:], atol=1e-10)
+    h = 1e-6
+    fd = np.zeros_like(jac)
+    for j in range(domain.solution_dim):
+        plus, minus = raw.copy(), raw.copy()
+        plus[:, j] += h
+        minus[:, j] -= h
+        fd[:, :, j] = (full_function(scorer, plus) - full_function(scorer, minus)) / (2 * h)
+    np.testing.assert_allclose(jac, fd, atol=1e-5, rtol=1e-4)
+    if isinstance(domain, CollabLikeDomain):
+        # The network never sees the dead entries; only reg depends on entry 0.
+        assert np.all(jac[:, 1:3, [0, 3, 6]] == 0)
+        np.testing.assert_allclose(jac[:, 0, 0], -0.1 * np.cos(raw[:, 0]), atol=1e-8)
+
+
+def test_jacobian_rows_are_independent():
+    domain = CollabLikeDomain(9)
+    scorer = SurrogateScorer(model_for(domain, F64, seed=2), domain)
+    raw = raw_batch(domain, 8, seed=3)
+    _, _, jac, _ = scorer.score_with_jacobian(raw)
+    for i in (0, 5):
+        _, _, single, _ = scorer.score_with_jacobian(raw[i : i + 1])
+        np.testing.assert_allclose(jac[i], single[0], atol=1e-10)
+
+
+def test_float32_fast_path_close_to_float64():
+    domain = TeleopLikeDomain()
+    fast = SurrogateScorer(model_for(domain, {"inference": {"dtype": "float32"}}), domain)
+    exact = SurrogateScorer(model_for(domain, F64), domain)
+    raw = raw_batch(domain, 40, seed=4)
+    a, b = fast.score(raw), exact.score(raw)
+    np.testing.assert_allclose(a.objective, b.objective, atol=1e-4)
+    np.testing.assert_allclose(a.measures, b.measures, atol=1e-4)
+    ja = fast.score_with_jacobian(raw[:8]).jacobian
+    jb = exact.score_with_jacobian(raw[:8]).jacobian
+    np.testing.assert_allclose(ja, jb, atol=1e-3, rtol=1e-3)
+
+
+def test_nonfinite_rows_are_masked_not_raised():
+    domain = CollabLikeDomain(9)
+    model = model_for(domain, {"inference": {"dtype": "float32"}})
+    scorer = SurrogateScorer(model, domain)
+    raw = raw_batch(domain, 6, seed=5)
+    raw[2, 4] = np.inf
+    res = scorer.score(raw)
+    assert res.finite.tolist() == [True, True, False, True, True, True]
+    jres = scorer.score_with_jacobian(raw)
+    assert jres.finite.tolist() == [True, True, False, True, True, True]
+    # A broken model (NaN weight) gives an all-False mask.
+    with torch.no_grad():
+        model.pred_net.head.weight[0, 0] = float("nan")
+    model.rebuild_fast()
+    assert not scorer.score(raw).finite.any()
+    assert not scorer.score_with_jacobian(raw).finite.any()
