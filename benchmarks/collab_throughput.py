@@ -21,6 +21,8 @@ Pins the process to one CPU core and BLAS to one thread, then
 from __future__ import annotations
 
 import os
+import sys
+from pathlib import Path
 
 for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
@@ -31,32 +33,15 @@ import time  # noqa: E402
 import numpy as np  # noqa: E402
 from omegaconf import OmegaConf  # noqa: E402
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+from support import domain_values  # noqa: E402
+
 from sasgen.config import DomainConfig  # noqa: E402
 from sasgen.domains.collab import CollabDomain  # noqa: E402
 from sasgen.repair import MIQPRepair, collab_regions  # noqa: E402
 
 # Paper settings (conf/domain/collab1.yaml, collab2.yaml, collab1_human.yaml).
-COLLAB1_VALUES = {
-    "name": "collab1",
-    "kind": "collab",
-    "solution_dim": 9,
-    "x0": [0.0] * 9,
-    "sigma0": 1.0,
-    "map_elites": {"x0": [0.0, 0.6, 0.05] * 3, "sigma": [0.1], "batch_size": 30},
-    "final_archive": {"dims": [27, 65], "ranges": [[0.05, 0.32], [0.35, 1.0]]},
-    "search_archive": {
-        "dims": [27, 65, 2, 2, 2],
-        "ranges": [[0.05, 0.32], [0.35, 1.0]] + [[-0.16, 0.16]] * 3,
-        "learning_rate": 0.1,
-        "threshold_min": 0.0,
-    },
-    "downsample_dims": [9, 13, 1, 1, 1],
-    "objective_norm": 100.0,
-    "objective_range": [0.0, 100.0],
-    "reg_coeff": 1.0,
-    "occupancy_channels": 2,
-    "collab": {"measures": "dist_gp", "objective": "time", "human_search": False},
-}
+COLLAB1_VALUES = domain_values("collab1")
 
 
 def build(*, measures: str, human: bool, schedule: str) -> CollabDomain:

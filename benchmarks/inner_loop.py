@@ -49,7 +49,6 @@ def main() -> None:
     args = ap.parse_args()
 
     import torch
-
     from support import compose_config
 
     from sasgen.algorithms.surrogate_assisted import SurrogateAssistedSearch

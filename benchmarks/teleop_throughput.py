@@ -15,6 +15,8 @@ and the rest (loop bookkeeping, occupancy, result).
 from __future__ import annotations
 
 import os
+import sys
+from pathlib import Path
 
 for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
@@ -26,41 +28,15 @@ from collections import defaultdict  # noqa: E402
 import numpy as np  # noqa: E402
 from omegaconf import OmegaConf  # noqa: E402
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+from support import domain_values  # noqa: E402
+
 from sasgen.config import DomainConfig  # noqa: E402
 from sasgen.domains import assistance  # noqa: E402
 from sasgen.domains.teleop import TeleopDomain  # noqa: E402
 
 # Paper settings (conf/domain/teleop.yaml holds the same values).
-TELEOP_VALUES = {
-    "name": "teleop",
-    "kind": "teleop",
-    "solution_dim": 9,
-    "x0": [0.6, 0.05, 0.6, 0.05, 0.0, 0.0, 0.0, 0.0, 0.0],
-    "sigma0": 0.01,
-    "map_elites": {
-        "x0": [0.6, 0.05, 0.6, 0.05, 0.0, 0.0, 0.0, 0.0, 0.0],
-        "sigma": [0.01] * 4 + [0.005] * 5,
-        "batch_size": 20,
-    },
-    "final_archive": {"dims": [25, 100], "ranges": [[0.0, 0.32], [0.0, 0.112]]},
-    "search_archive": {
-        "dims": [25, 100],
-        "ranges": [[0.0, 0.32], [0.0, 0.112]],
-        "learning_rate": 0.1,
-        "threshold_min": 0.0,
-    },
-    "downsample_dims": [5, 20],
-    "objective_norm": 10.0,
-    "objective_range": [0.0, 10.0],
-    "reg_coeff": 1.0,
-    "occupancy_channels": 1,
-    "teleop": {
-        "method": "shared_autonomy",
-        "max_time": 10.0,
-        "waypoint_start": [0.41, 0.05],
-        "num_waypoints": 5,
-    },
-}
+TELEOP_VALUES = domain_values("teleop")
 
 
 def build(method: str) -> TeleopDomain:

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import enum
-from typing import Any, List, Optional
+from typing import Any, List
 
 from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING
@@ -49,8 +49,8 @@ class ArchiveConfig:
 
     dims: List[int] = MISSING
     ranges: List[List[float]] = MISSING
-    learning_rate: Optional[float] = None
-    threshold_min: Optional[float] = None  # None = -inf (plain archive)
+    learning_rate: float | None = None
+    threshold_min: float | None = None  # None = -inf (plain archive)
 
 
 @dataclasses.dataclass
@@ -118,8 +118,8 @@ class DomainConfig:
     objective_range: List[float] = MISSING
     reg_coeff: float = 1.0
     occupancy_channels: int = MISSING
-    teleop: Optional[TeleopConfig] = None
-    collab: Optional[CollabConfig] = None
+    teleop: TeleopConfig | None = None
+    collab: CollabConfig | None = None
 
 
 @dataclasses.dataclass
@@ -151,9 +151,9 @@ class EvalConfig:
     """Where evaluations run (`ecosystem.md` §6)."""
 
     kind: str = "local"  # local | dask
-    address: Optional[str] = None  # dask scheduler address; None = LocalCluster
-    scheduler_file: Optional[str] = None
-    n_workers: Optional[int] = None  # None = number of cores
+    address: str | None = None  # dask scheduler address; None = LocalCluster
+    scheduler_file: str | None = None
+    n_workers: int | None = None  # None = number of cores
     chunk_size: int = 4  # solutions per task
     timeout_s: float = 60.0  # per-scenario wall-clock limit
     dashboard: bool = False
@@ -166,7 +166,7 @@ class TrackingConfig:
     enabled: bool = True
     uri: str = "sqlite:///mlflow.db"
     experiment: str = "sasgen"
-    run_name: Optional[str] = None
+    run_name: str | None = None
     heatmap_every: int = 0  # also log a heatmap every k iterations (0 = only at the end)
 
 
@@ -183,7 +183,7 @@ class Config:
     budget: int = 10_000
     device: str = "auto"
     progress: bool = True
-    resume: Optional[str] = None
+    resume: str | None = None
     checkpoint: bool = True
 
 

@@ -17,3 +17,11 @@ def compose_config(overrides: list[str] | None = None) -> DictConfig:
     """Composes ``conf/config.yaml`` with overrides, as ``python -m sasgen`` would."""
     with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
         return compose(config_name="config", overrides=list(overrides or []))
+
+
+def domain_values(name: str) -> dict:
+    """The resolved values of ``conf/domain/<name>.yaml`` as a plain dict (single source)."""
+    from omegaconf import OmegaConf
+
+    cfg = compose_config([f"domain={name}"])
+    return OmegaConf.to_container(cfg.domain, resolve=True, enum_to_str=True)

@@ -5,8 +5,8 @@ from __future__ import annotations
 import pytest
 from hydra.errors import ConfigCompositionException, MissingConfigException
 from omegaconf import OmegaConf
-
 from support import compose_config
+
 from sasgen.config import AlgoKind, ConfigError, DomainKind, validate
 
 ALGOS = ["random", "map_elites", "cma_mae", "sas", "dsas"]

@@ -12,8 +12,8 @@ from pathlib import Path
 
 import pandas as pd
 import pytest
-
 from support import compose_config
+
 from sasgen.checkpoint import CheckpointError, config_fingerprint, load_checkpoint
 from sasgen.run import run
 

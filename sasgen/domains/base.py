@@ -48,6 +48,18 @@ class ArchiveSpec:
     learning_rate: float | None = None
     threshold_min: float = -math.inf
 
+    @classmethod
+    def from_config(cls, cfg: Any) -> ArchiveSpec:
+        """From an ``ArchiveConfig`` node (``learning_rate: null`` = plain, ``threshold_min:
+        null`` = -inf)."""
+        lr, tmin = cfg.learning_rate, cfg.threshold_min
+        return cls(
+            dims=tuple(int(d) for d in cfg.dims),
+            ranges=tuple((float(lo), float(hi)) for lo, hi in cfg.ranges),
+            learning_rate=None if lr is None else float(lr),
+            threshold_min=-math.inf if tmin is None else float(tmin),
+        )
+
     @property
     def measure_dim(self) -> int:
         return len(self.dims)
@@ -145,6 +157,21 @@ class Domain(abc.ABC):
     downsample_dims: tuple[int, ...]
     occupancy_channels: int
     measure_names: tuple[str, ...]
+
+    def _init_common(self, cfg: Any) -> None:
+        """Sets the attributes every domain reads from its ``DomainConfig``."""
+        self.name = str(cfg.name)
+        self.solution_dim = int(cfg.solution_dim)
+        self.x0 = np.asarray(cfg.x0, dtype=np.float64)
+        self.sigma0 = float(cfg.sigma0)
+        self.objective_norm = float(cfg.objective_norm)
+        lo, hi = cfg.objective_range
+        self.objective_range = (float(lo), float(hi))
+        self.final_archive = ArchiveSpec.from_config(cfg.final_archive)
+        self.search_archive = ArchiveSpec.from_config(cfg.search_archive)
+        self.downsample_dims = tuple(int(d) for d in cfg.downsample_dims)
+        self.occupancy_channels = int(cfg.occupancy_channels)
+        self.reg_coeff = float(cfg.reg_coeff)
 
     # ------------------------------------------------------------------ real evaluations
 

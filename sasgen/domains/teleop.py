@@ -18,7 +18,7 @@ import numpy as np
 
 from sasgen.config import TeleopConfig, TeleopMethod
 from sasgen.domains import assistance as A
-from sasgen.domains.base import ArchiveSpec, Domain, ScenarioResult
+from sasgen.domains.base import Domain, ScenarioResult
 from sasgen.domains.occupancy import occupancy_grid
 from sasgen.domains.robot.kinematics import DT, Q0, MicoArm
 
@@ -64,16 +64,6 @@ def regularization_cost(solution: np.ndarray) -> float:
     return float(sum(viol[list(g)].sum() ** 2 for g in _REG_GROUPS))
 
 
-def _archive_spec(cfg: Any) -> ArchiveSpec:
-    lr = cfg.learning_rate
-    tmin = cfg.threshold_min
-    return ArchiveSpec(
-        dims=tuple(int(d) for d in cfg.dims),
-        ranges=tuple((float(lo), float(hi)) for lo, hi in cfg.ranges),
-        learning_rate=None if lr is None else float(lr),
-        threshold_min=-math.inf if tmin is None else float(tmin),
-    )
-
 
 class TeleopDomain(Domain):
     """Shared control teleoperation (`domains.md` §3).
@@ -102,21 +92,10 @@ class TeleopDomain(Domain):
 
         cfg = as_domain_config(cfg)
         tcfg = cfg.teleop if cfg.teleop is not None else TeleopConfig()
-        self.name = str(cfg.name)
-        self.solution_dim = int(cfg.solution_dim)
+        self._init_common(cfg)
         if self.solution_dim != 9:
             raise ValueError(f"teleop solutions are 9-D, config says {self.solution_dim}")
-        self.x0 = np.asarray(cfg.x0, dtype=np.float64)
-        self.sigma0 = float(cfg.sigma0)
-        self.objective_norm = float(cfg.objective_norm)
-        lo, hi = cfg.objective_range
-        self.objective_range = (float(lo), float(hi))
-        self.final_archive = _archive_spec(cfg.final_archive)
-        self.search_archive = _archive_spec(cfg.search_archive)
-        self.downsample_dims = tuple(int(d) for d in cfg.downsample_dims)
-        self.occupancy_channels = int(cfg.occupancy_channels)
         self.measure_names = ("goal_distance", "variation")
-        self.reg_coeff = float(cfg.reg_coeff)
         self.method = TeleopMethod(tcfg.method)
         self.max_time = float(tcfg.max_time)
         start = list(tcfg.waypoint_start)

@@ -354,9 +354,14 @@ class FastSurrogateNet(nn.Module):
     - ``ConvT(k4, s1, p0)`` on the 1x1 input image is a ``Linear(d, 16 * C1)``;
     - the ``ConvT(k4, s2, p1)`` layers are sub-pixel 3x3 convolutions (+ ``pixel_shuffle``,
       :func:`fold_convT_subpixel`); oneDNN's transposed convolution is several times slower;
-    - the last occupancy layer stays in its 2x2-phase layout: the log-softmax does not care
-      about the cell order and the first downstream convolution is re-indexed to read phases
-      (:func:`fold_conv_phase`), so the 32x32 grids are never shuffled;
+    - the last occupancy layer stays in its 2x2-phase layout and the first downstream
+      convolution is re-indexed to read phases (:func:`fold_conv_phase`), so the 32x32 grids
+      are never shuffled;
+    - the log-softmax is never materialized: ``conv(z - L) = conv(z) - L @ K`` with ``L`` the
+      per-grid log-sum-exp of the logits ``z`` (a contiguous max, one exp pass and a tiny GEMM
+      against a grid-indicator matrix) and ``K`` the fixed response of the zero-padded first
+      downstream convolution to a constant-1 grid; this avoids strided per-grid reductions,
+      which are slow on CPU;
     - the last downstream convolution (4x4 -> 1x1) is a ``Linear``;
     - the convolution stacks optionally run in ``bfloat16`` and/or ``channels_last`` (oneDNN /
       AMX kernels); the log-softmax and all fully connected layers run in ``dtype`` (float32,
@@ -407,6 +412,7 @@ class FastSurrogateNet(nn.Module):
             self._register("conv_first", [params["conv_first"]], conv=True)
             self._register("conv", params["conv"], conv=True)
             self._register("conv_out", [params["conv_out"]], conv=False)
+            self._register_lse_buffers(params)
 
     def _register(self, name: str, layers: Sequence[tuple[torch.Tensor, torch.Tensor]], *, conv: bool):
         self._counts[name] = len(layers)
@@ -417,6 +423,25 @@ class FastSurrogateNet(nn.Module):
                 w = w.contiguous(memory_format=torch.channels_last)
             self.register_buffer(f"{name}_w{i}", w)
             self.register_buffer(f"{name}_b{i}", b.detach().to(dtype).contiguous())
+
+    def _register_lse_buffers(self, params: dict[str, Any]) -> None:
+        """Grid-indicator matrix and the constant-grid response ``K`` of the first conv."""
+        c = self.channels
+        w1 = params["conv_first"][0].detach().to(torch.float64)  # (O, 4C, 3, 3)
+        hw = int(params.get("phase_hw", 16))
+        grid_of_channel = torch.arange(4 * c) // 4
+        ind = torch.zeros(c, 4 * c, hw, hw, dtype=torch.float64)  # indicator per grid
+        ind[grid_of_channel, torch.arange(4 * c)] = 1.0
+        resp = F.conv2d(ind, w1, None, padding=1)  # (C, O, hw, hw)
+        if self.channels_last:
+            # Flattened NHWC order: (pixel, channel) with the channel innermost.
+            gsum = ind.permute(0, 2, 3, 1).reshape(c, -1).T
+            corr = resp.permute(0, 2, 3, 1).reshape(c, -1)
+        else:
+            gsum = ind.reshape(c, -1).T
+            corr = resp.reshape(c, -1)
+        self.register_buffer("grid_sum", gsum.to(self.dtype).contiguous())  # (4C*hw*hw, C)
+        self.register_buffer("lse_corr", corr.to(self.dtype).contiguous())  # (C, O*hw*hw)
 
     def _layers(self, name: str) -> list[tuple[torch.Tensor, torch.Tensor]]:
         return [
@@ -500,11 +525,22 @@ class FastSurrogateNet(nn.Module):
             return F.leaky_relu(y, self.leaky_slope)
         return y
 
-    def _phase_log_occupancy(self, x: torch.Tensor) -> torch.Tensor:
-        """Log-occupancy in phase layout ``(B, 4C, 16, 16)`` in the conv dtype / memory format.
+    def _flat(self, t: torch.Tensor) -> torch.Tensor:
+        """``(B, C, H, W)`` -> ``(B, C*H*W)`` view in memory order (NHWC or NCHW)."""
+        if self.channels_last:
+            return t.permute(0, 2, 3, 1).reshape(t.shape[0], -1)
+        return t.reshape(t.shape[0], -1)
 
-        Channel ``4c + 2a + b`` at ``(i, j)`` is cell ``(2i + a, 2j + b)`` of grid ``c``. The
-        log-softmax itself is computed in ``self.dtype``.
+    def _unflat(self, t: torch.Tensor, shape: torch.Size) -> torch.Tensor:
+        b, c, h, w = shape
+        if self.channels_last:
+            return t.view(b, h, w, c).permute(0, 3, 1, 2)
+        return t.view(b, c, h, w)
+
+    def _logits(self, x: torch.Tensor) -> torch.Tensor:
+        """Occupancy logits in phase layout ``(B, 4C, 16, 16)`` (conv dtype / memory format).
+
+        Channel ``4c + 2a + b`` at ``(i, j)`` is cell ``(2i + a, 2j + b)`` of grid ``c``.
         """
         ((w, b),) = self._layers("occ_in")
         h = F.relu(F.linear(x, w, b)).reshape(-1, self.h1, 4, 4).to(self.conv_dtype)
@@ -513,25 +549,27 @@ class FastSurrogateNet(nn.Module):
         for w, b in self._layers("occ_up"):
             h = F.pixel_shuffle(self._conv(h, w, b, stride=1, padding=1, act="relu"), 2)
         ((w, b),) = self._layers("occ_last")
-        z = self._conv(h, w, b, stride=1, padding=1, act=None)
-        bsz, c4, hh, ww = z.shape
-        if self.channels_last and self.channels == 1:
-            # NHWC memory with one grid: (B, H, W, 4) is one contiguous block per sample.
-            zp = z.permute(0, 2, 3, 1).to(self.dtype).reshape(bsz, hh * ww * 4)
-            zp = torch.log_softmax(zp, dim=1)
-            return zp.to(self.conv_dtype).reshape(bsz, hh, ww, c4).permute(0, 3, 1, 2)
-        # Several grids: reductions over NHWC with a stride are slow on CPU; going through the
-        # NCHW layout (one copy each way) is cheaper.
-        zc = z.contiguous().to(self.dtype).view(bsz, self.channels, 4 * hh * ww)
-        g = torch.log_softmax(zc, dim=2).to(self.conv_dtype).view(bsz, c4, hh, ww)
-        return g.contiguous(memory_format=torch.channels_last) if self.channels_last else g
+        return self._conv(h, w, b, stride=1, padding=1, act=None)
+
+    def _grid_lse(self, z: torch.Tensor) -> torch.Tensor:
+        """Per-grid log-sum-exp ``(B, C)`` of phase-layout logits (in ``self.dtype``)."""
+        zf = self._flat(z).to(self.dtype)
+        m = zf.amax(dim=1, keepdim=True)
+        s = torch.exp(zf - m) @ self.grid_sum
+        if self.channels > 1 and bool((s < 1e-30).any()):
+            # One grid far below the other one's maximum (float32 underflow): exact fallback.
+            bsz = z.shape[0]
+            return torch.logsumexp(z.to(self.dtype).contiguous().view(bsz, self.channels, -1), 2)
+        return m + torch.log(s)
 
     def occupancy(self, x: torch.Tensor) -> torch.Tensor:
         """Log-occupancy grids ``(B, C, 32, 32)`` (``self.dtype``), like ``OccupancyNet.forward``."""
         if self.kind != "occupancy":
             raise ValueError("the mlp surrogate has no occupancy stage")
-        g = self._phase_log_occupancy(x.to(self.dtype)).to(self.dtype)
-        return F.pixel_shuffle(g.contiguous(), 2).contiguous()
+        z = self._logits(x.to(self.dtype))
+        lse = self._grid_lse(z)
+        g = z.to(self.dtype).contiguous() - lse.repeat_interleave(4, dim=1)[:, :, None, None]
+        return F.pixel_shuffle(g, 2).contiguous()
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         """Predicts ``(B, 3)`` = ``[objective / N, m1, m2]`` for θ ``(B, d)`` (``self.dtype``)."""
@@ -540,9 +578,13 @@ class FastSurrogateNet(nn.Module):
         for w, b in self._layers("sol"):
             h = F.relu(F.linear(h, w, b))
         if self.kind == "occupancy":
-            g = self._phase_log_occupancy(x)
+            z = self._logits(x)
+            lse = self._grid_lse(z)
             ((w, b),) = self._layers("conv_first")
-            g = self._conv(g, w, b, stride=1, padding=1, act="leaky_relu")
+            y = self._conv(z, w, b, stride=1, padding=1, act=None)
+            # conv(z - lse) = conv(z) - lse @ K  (K: response to a constant-1 grid).
+            yf = torch.addmm(self._flat(y).to(self.dtype), lse, self.lse_corr, alpha=-1.0)
+            g = F.leaky_relu(self._unflat(yf.to(self.conv_dtype), y.shape), self.leaky_slope, inplace=True)
             for w, b in self._layers("conv"):
                 g = self._conv(g, w, b, stride=2, padding=1, act="leaky_relu")
             ((w, b),) = self._layers("conv_out")

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from support import compose_config
+
 from sasgen.run import run
 
 

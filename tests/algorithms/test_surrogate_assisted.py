@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 import pytest
-
 from support import compose_config
+
 from sasgen.run import run
 from sasgen.tracking import MemorySink
 

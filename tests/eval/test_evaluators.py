@@ -7,8 +7,8 @@ import time
 import numpy as np
 import pandas as pd
 import pytest
-
 from support import compose_config
+
 from sasgen.eval import SerialEvaluator
 from sasgen.eval.dask import DaskEvaluator
 from sasgen.run import run

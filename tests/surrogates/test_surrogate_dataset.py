@@ -6,9 +6,9 @@ import dataclasses
 
 import numpy as np
 import pytest
+from surrogate_helpers import random_grids
 
 from sasgen.surrogates import SurrogateDataset
-from surrogate_helpers import random_grids
 
 
 @dataclasses.dataclass

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
+from surrogate_helpers import synthetic
 
 from sasgen.surrogates import SurrogateDataset, SurrogateError, SurrogateModel, merge_config
-from surrogate_helpers import synthetic
 
 FAST_TRAIN = {"training": {"epochs": 3, "batch_size": 16}}
 

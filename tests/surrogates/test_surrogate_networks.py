@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
+from surrogate_helpers import randomize_batchnorm
 
 from sasgen.surrogates.networks import (
     FastSurrogateNet,
@@ -15,7 +16,6 @@ from sasgen.surrogates.networks import (
     fold_convT_subpixel,
     resolve_fusion,
 )
-from surrogate_helpers import randomize_batchnorm
 
 
 @pytest.mark.parametrize("channels", [1, 2])

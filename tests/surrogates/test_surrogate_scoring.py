@@ -5,9 +5,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
+from surrogate_helpers import (
+    TELEOP_HI,
+    TELEOP_LO,
+    CollabLikeDomain,
+    TeleopLikeDomain,
+    randomize_batchnorm,
+)
 
 from sasgen.surrogates import SurrogateModel, SurrogateScorer
-from surrogate_helpers import TELEOP_HI, TELEOP_LO, CollabLikeDomain, TeleopLikeDomain, randomize_batchnorm
 
 F64 = {"inference": {"dtype": "float64", "jacobian_dtype": "float64"}}
 

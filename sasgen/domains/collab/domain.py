@@ -29,7 +29,7 @@ import numpy as np
 
 from sasgen.config import CollabConfig, CollabMeasures, CollabObjective
 from sasgen.domains import assistance as A
-from sasgen.domains.base import ArchiveSpec, Domain, ScenarioError, ScenarioResult
+from sasgen.domains.base import Domain, ScenarioError, ScenarioResult
 from sasgen.domains.collab import scenario as S
 from sasgen.domains.collab.collision import SelfCollisionMonitor
 from sasgen.domains.collab.episode import EpisodeResult, run_episode
@@ -51,15 +51,6 @@ _MEASURE_NAMES = {
     CollabMeasures.path_overlap: ("robot_path_length", "total_wait_time"),
 }
 
-
-def _archive_spec(cfg: Any) -> ArchiveSpec:
-    lr, tmin = cfg.learning_rate, cfg.threshold_min
-    return ArchiveSpec(
-        dims=tuple(int(d) for d in cfg.dims),
-        ranges=tuple((float(lo), float(hi)) for lo, hi in cfg.ranges),
-        learning_rate=None if lr is None else float(lr),
-        threshold_min=-math.inf if tmin is None else float(tmin),
-    )
 
 
 def min_goal_distance(goals_xy: np.ndarray) -> float:
@@ -107,16 +98,7 @@ class CollabDomain(Domain):
                 f"collab solutions are {expected}-D (human_search={self.human_search}), "
                 f"config says {self.solution_dim}"
             )
-        self.x0 = np.asarray(cfg.x0, dtype=np.float64)
-        self.sigma0 = float(cfg.sigma0)
-        self.objective_norm = float(cfg.objective_norm)
-        lo, hi = cfg.objective_range
-        self.objective_range = (float(lo), float(hi))
-        self.final_archive = _archive_spec(cfg.final_archive)
-        self.search_archive = _archive_spec(cfg.search_archive)
-        self.downsample_dims = tuple(int(d) for d in cfg.downsample_dims)
-        self.occupancy_channels = int(cfg.occupancy_channels)
-        self.reg_coeff = float(cfg.reg_coeff)
+        self._init_common(cfg)
         self.measures = CollabMeasures(ccfg.measures)
         self.measure_names = _MEASURE_NAMES[self.measures]
         self.objective_kind = CollabObjective(ccfg.objective)
