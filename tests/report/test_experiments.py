@@ -40,7 +40,9 @@ def _compose(overrides):
 
 
 def test_every_experiment_config_is_covered():
-    assert {p.stem for p in (ROOT / "conf" / "experiment").glob("*.yaml")} == set(PAPER)
+    # every paper study is covered; cpu_preset is a speed preset, not a study
+    found = {p.stem for p in (ROOT / "conf" / "experiment").glob("*.yaml")}
+    assert found - {"cpu_preset"} == set(PAPER)
 
 
 @pytest.mark.parametrize("name", sorted(PAPER))
