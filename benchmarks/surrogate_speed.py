@@ -61,8 +61,9 @@ def _polyline(waypoints: np.ndarray, n: int = 200) -> np.ndarray:
 
 def teleop_like(rng: np.random.Generator, n: int):
     """Teleop-like scenarios: 9-D θ, 1 grid (robot path), targets [t/10, goal dist, |d|]."""
-    lo, hi = np.array([0.52, -0.08, 0.52, -0.08] + [-0.05] * 5), np.array(
-        [0.68, 0.18, 0.68, 0.18] + [0.05] * 5
+    lo, hi = (
+        np.array([0.52, -0.08, 0.52, -0.08] + [-0.05] * 5),
+        np.array([0.68, 0.18, 0.68, 0.18] + [0.05] * 5),
     )
     x = rng.uniform(lo, hi, size=(n, 9))
     grids, targets = [], []
@@ -107,16 +108,19 @@ def collab_like(rng: np.random.Generator, n: int, dim: int = 9):
 # ------------------------------------------------------------------------------- timing
 
 
+CLOCK = time.perf_counter
+
+
 def bench(fn, *, rounds: int = 30, calls: int = 5) -> tuple[float, float]:
     """(min, median) seconds per call over ``rounds`` rounds of ``calls`` calls."""
     for _ in range(3):
         fn()
     times = []
     for _ in range(rounds):
-        t0 = time.perf_counter()
+        t0 = CLOCK()
         for _ in range(calls):
             fn()
-        times.append((time.perf_counter() - t0) / calls)
+        times.append((CLOCK() - t0) / calls)
     return min(times), statistics.median(times)
 
 
@@ -216,15 +220,20 @@ def pyribs_loop(scorer, domain, *, dqd: bool, iters: int) -> tuple[float, float]
         seed=1,
     )
     x0 = np.asarray(domain.x0, dtype=np.float64)
-    common = dict(x0=x0, sigma0=float(domain.sigma0), ranker="imp", restart_rule="basic", batch_size=37)
+    common = dict(
+        x0=x0, sigma0=float(domain.sigma0), ranker="imp", restart_rule="basic", batch_size=37
+    )
     if dqd:
         emitters = [
-            GradientArborescenceEmitter(archive, lr=1.0, grad_opt="gradient_ascent", seed=i, **common)
+            GradientArborescenceEmitter(
+                archive, lr=1.0, grad_opt="gradient_ascent", seed=i, **common
+            )
             for i in range(8)
         ]
     else:
         emitters = [
-            EvolutionStrategyEmitter(archive, selection_rule="mu", seed=i, **common) for i in range(8)
+            EvolutionStrategyEmitter(archive, selection_rule="mu", seed=i, **common)
+            for i in range(8)
         ]
     sched = Scheduler(archive, emitters)
 
@@ -245,9 +254,9 @@ def pyribs_loop(scorer, domain, *, dqd: bool, iters: int) -> tuple[float, float]
         step()
     times = []
     for _ in range(iters):
-        t0 = time.perf_counter()
+        t0 = CLOCK()
         step()
-        times.append(time.perf_counter() - t0)
+        times.append(CLOCK() - t0)
     chunks = [sum(times[i : i + 10]) / 10 for i in range(0, len(times) - 9, 10)]
     return min(chunks), statistics.median(times)
 
@@ -271,12 +280,21 @@ def main() -> None:
         help="wait up to S seconds for a quiet machine before each timing block",
     )
     ap.add_argument("--quiet-ms", type=float, default=2.0, help="load-probe threshold (ms)")
+    ap.add_argument(
+        "--clock",
+        choices=["wall", "cpu"],
+        default="wall",
+        help="cpu = process CPU time (robust on a shared machine; use with --threads 1)",
+    )
     args = ap.parse_args()
+    global CLOCK
+    if args.clock == "cpu":
+        CLOCK = time.process_time
     if args.threads:
         torch.set_num_threads(args.threads)
     rounds = 8 if args.quick else 30
     print(
-        f"torch {torch.__version__}, threads {torch.get_num_threads()}, "
+        f"torch {torch.__version__}, threads {torch.get_num_threads()}, clock {args.clock}, "
         f"bf16 oneDNN: {torch.ops.mkldnn._is_mkldnn_bf16_supported()}"
     )
     rng = np.random.default_rng(0)
@@ -348,11 +366,25 @@ def main() -> None:
 
         domain = FakeDomain(name, dim)
         scorer = SurrogateScorer(model, domain)
+        eager_model = SurrogateModel(
+            solution_dim=dim,
+            occupancy_channels=channels,
+            objective_norm=model.objective_norm,
+            cfg={**base, "inference": {"fast": False}},
+            device="cpu",
+            seed=0,
+        )
+        eager_model.load_state_dict(model.state_dict())
+        eager_scorer = SurrogateScorer(eager_model, domain)
         raw = x_test[:BATCH] + rng.normal(0, 0.01, (BATCH, dim))
+        t_score_e = bench(lambda: eager_scorer.score(raw), rounds=rounds)
+        t_jac_e = bench(lambda: eager_scorer.score_with_jacobian(raw[:DQD_POINTS]), rounds=rounds)
         t_score = bench(lambda: scorer.score(raw), rounds=rounds)
         t_jac = bench(lambda: scorer.score_with_jacobian(raw[:DQD_POINTS]), rounds=rounds)
-        print(f"  scorer.score({BATCH}) [default fast path]  {fmt(t_score)}")
-        print(f"  score_with_jacobian({DQD_POINTS})          {fmt(t_jac)}")
+        print(f"  scorer.score({BATCH})   eager {fmt(t_score_e)} | fast (default) {fmt(t_score)}")
+        print(
+            f"  score_with_jacobian({DQD_POINTS}) eager {fmt(t_jac_e)} | fast (default) {fmt(t_jac)}"
+        )
 
         # One training step of each network (batch 64).
         xt = torch.as_tensor(ds.inputs[:64])
@@ -386,8 +418,9 @@ def main() -> None:
             f"~ {steps * (t_occ[0] + t_pred[0]) / 2:.0f} s"
         )
         print(
-            f"  network-only inner loop: eager SAS {1 / t_eager[0]:5.0f} it/s | fast SAS "
-            f"{1 / t_score[0]:5.0f} it/s, DSAS {1 / (t_score[0] + t_jac[0]):5.0f} it/s"
+            f"  inner-loop it/s allowed by the surrogate alone: SAS eager "
+            f"{1 / t_score_e[0]:4.0f} -> fast {1 / t_score[0]:4.0f} | DSAS eager "
+            f"{1 / (t_score_e[0] + t_jac_e[0]):4.0f} -> fast {1 / (t_score[0] + t_jac[0]):4.0f}"
         )
 
         if args.pyribs:

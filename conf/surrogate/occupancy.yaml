@@ -42,8 +42,11 @@ training:                        # search.md §6.3
   max_loss: 1.0e8                # a batch loss above this (or NaN/inf) = divergence -> SurrogateError
 
 inference:
-  fast: true                     # BatchNorm-folded, sub-pixel FastSurrogateNet (same function)
-  dtype: auto                    # convolutions: auto (bfloat16 where oneDNN/CUDA supports it) | bfloat16 | float32 | float64
+  fast: true                     # BatchNorm-folded, sub-pixel FastSurrogateNet (same function, ~1e-5)
+  # Convolution dtype: float32 | bfloat16 | float64 | auto (= bfloat16 where supported).
+  # bfloat16 (AMX) is ~2x faster but moves predictions by up to ~0.05-0.1 on trained models
+  # (benchmarks/surrogate_speed.py), more than an archive cell (teleop m2: 0.00112): keep float32.
+  dtype: float32
   channels_last: true
   jacobian_dtype: float32        # DSAS Jacobian net: float32 | float64
   num_threads: null              # torch.set_num_threads; null = torch default

@@ -180,9 +180,10 @@ class SurrogateDataset:
 
     def load_state_dict(self, state: Mapping[str, Any]) -> None:
         """Restores :meth:`state_dict` output (replaces the current contents)."""
-        if int(state["solution_dim"]) != self.solution_dim or int(
-            state["occupancy_channels"]
-        ) != self.occupancy_channels:
+        if (
+            int(state["solution_dim"]) != self.solution_dim
+            or int(state["occupancy_channels"]) != self.occupancy_channels
+        ):
             raise ValueError(
                 "dataset layout mismatch: "
                 f"({state['solution_dim']}, {state['occupancy_channels']}) vs "

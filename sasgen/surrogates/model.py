@@ -184,7 +184,9 @@ class SurrogateModel:
         self.device = resolve_device(device)
         self.seed = int(seed)
         train = self.cfg["training"]
-        self.occ_epochs = int(train["occ_epochs"] if train["occ_epochs"] is not None else train["epochs"])
+        self.occ_epochs = int(
+            train["occ_epochs"] if train["occ_epochs"] is not None else train["epochs"]
+        )
         self.pred_epochs = int(
             train["pred_epochs"] if train["pred_epochs"] is not None else train["epochs"]
         )
@@ -213,10 +215,14 @@ class SurrogateModel:
             torch.manual_seed(init_seed)
             if self.kind == "occupancy":
                 self.occ_net: OccupancyNet | None = OccupancyNet.from_config(
-                    arch["occupancy"], solution_dim=self.solution_dim, channels=self.occupancy_channels
+                    arch["occupancy"],
+                    solution_dim=self.solution_dim,
+                    channels=self.occupancy_channels,
                 )
                 self.pred_net: PredictNet | MLPNet = PredictNet.from_config(
-                    arch["predictor"], solution_dim=self.solution_dim, channels=self.occupancy_channels
+                    arch["predictor"],
+                    solution_dim=self.solution_dim,
+                    channels=self.occupancy_channels,
                 )
             else:
                 self.occ_net = None
@@ -278,7 +284,10 @@ class SurrogateModel:
             self._eval()
             if self.cfg["inference"]["fast"] or self.jacobian_dtype == torch.float64:
                 self._grad_net = FastSurrogateNet.from_eager(
-                    occ=self.occ_net, pred=self.pred_net, dtype=self.jacobian_dtype
+                    occ=self.occ_net,
+                    pred=self.pred_net,
+                    dtype=self.jacobian_dtype,
+                    channels_last=bool(self.cfg["inference"]["channels_last"]),
                 ).to(self.device)
             else:
                 self._grad_net = _EagerWrapper(self.occ_net, self.pred_net)
@@ -302,7 +311,7 @@ class SurrogateModel:
         return _EagerWrapper(self.occ_net, self.pred_net)(x.float())
 
     def _predict_chunks(self, fn, solutions: np.ndarray) -> np.ndarray:
-        x = np.asarray(solutions, dtype=np.float32)
+        x = np.asarray(solutions, dtype=np.float64)  # the nets cast to their own dtype
         if x.ndim != 2 or x.shape[1] != self.solution_dim:
             raise ValueError(f"solutions must have shape (B, {self.solution_dim}), got {x.shape}")
         step = int(self.cfg["inference"]["max_batch"])

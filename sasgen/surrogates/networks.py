@@ -36,6 +36,7 @@ __all__ = [
     "fold_conv",
     "fold_convT_subpixel",
     "fold_conv_phase",
+    "shuffle_phase_major",
 ]
 
 GRID_SIZE = 32
@@ -300,13 +301,16 @@ def fold_conv(conv: nn.Conv2d, bn: nn.BatchNorm2d) -> tuple[torch.Tensor, torch.
 
 
 def fold_convT_subpixel(
-    convt: nn.ConvTranspose2d, bn: nn.BatchNorm2d
+    convt: nn.ConvTranspose2d, bn: nn.BatchNorm2d, *, phase_major: bool = False
 ) -> tuple[torch.Tensor, torch.Tensor]:
     """``bn(ConvT(k4, s2, p1)(x))`` as ``pixel_shuffle(conv3x3(x, W, b, padding=1), 2)``.
 
     Output channel ``4 * o + 2 * a + b`` of the 3x3 convolution holds phase ``(a, b)`` of output
     channel ``o``, which is the channel order :func:`torch.nn.functional.pixel_shuffle` expects.
-    This replaces oneDNN's slow transposed-convolution kernel by a dense convolution.
+    With ``phase_major`` the order is ``(2 * a + b) * C_out + o`` instead, which makes the
+    shuffle of a ``channels_last`` tensor a copy of contiguous ``C_out``-float chunks
+    (:func:`shuffle_phase_major`). This replaces oneDNN's slow transposed-convolution kernel by
+    a dense convolution.
     """
     if convt.kernel_size != (4, 4) or convt.stride != (2, 2) or convt.padding != (1, 1):
         raise ValueError("sub-pixel folding needs ConvTranspose2d(k=4, s=2, p=1)")
@@ -317,8 +321,25 @@ def fold_convT_subpixel(
     for (a, dy), kh in _SUBPIXEL_TAP.items():
         for (b, dx), kw in _SUBPIXEL_TAP.items():
             w3[:, a, b, :, dy + 1, dx + 1] = w[:, :, kh, kw].T
-    bias = (convt.bias.detach() * scale + shift).detach().repeat_interleave(4)
-    return w3.reshape(4 * c_out, c_in, 3, 3), bias
+    bias = (convt.bias.detach() * scale + shift).detach()
+    if phase_major:
+        return w3.permute(1, 2, 0, 3, 4, 5).reshape(4 * c_out, c_in, 3, 3), bias.repeat(4)
+    return w3.reshape(4 * c_out, c_in, 3, 3), bias.repeat_interleave(4)
+
+
+def shuffle_phase_major(y: torch.Tensor) -> torch.Tensor:
+    """``pixel_shuffle(·, 2)`` for a ``channels_last`` tensor in phase-major channel order.
+
+    Args:
+        y: ``(B, 4C, H, W)`` in ``channels_last`` memory, channel ``(2a + b) * C + c``.
+
+    Returns:
+        ``(B, C, 2H, 2W)`` in ``channels_last`` memory, cell ``(2i + a, 2j + b)`` of channel c.
+    """
+    bsz, c4, h, w = y.shape
+    c = c4 // 4
+    t = y.permute(0, 2, 3, 1).reshape(bsz, h, w, 2, 2, c).permute(0, 1, 3, 2, 4, 5)
+    return t.reshape(bsz, 2 * h, 2 * w, c).permute(0, 3, 1, 2)
 
 
 # For Conv2d(k=4, s=2, p=1) on a grid stored as 2x2 phases (pixel_shuffle channel order), fine
@@ -352,22 +373,25 @@ class FastSurrogateNet(nn.Module):
 
     - every ``Linear/Conv/ConvT -> BatchNorm`` pair becomes one affine layer;
     - ``ConvT(k4, s1, p0)`` on the 1x1 input image is a ``Linear(d, 16 * C1)``;
-    - the ``ConvT(k4, s2, p1)`` layers are sub-pixel 3x3 convolutions (+ ``pixel_shuffle``,
-      :func:`fold_convT_subpixel`); oneDNN's transposed convolution is several times slower;
+    - the ``ConvT(k4, s2, p1)`` layers are sub-pixel 3x3 convolutions + a pixel shuffle
+      (:func:`fold_convT_subpixel`, :func:`shuffle_phase_major` in ``channels_last``);
+      oneDNN's transposed convolution is several times slower;
+    - convolution + (Leaky)ReLU run as one fused oneDNN call when no gradient is needed;
     - the last occupancy layer stays in its 2x2-phase layout and the first downstream
       convolution is re-indexed to read phases (:func:`fold_conv_phase`), so the 32x32 grids
       are never shuffled;
-    - the log-softmax is never materialized: ``conv(z - L) = conv(z) - L @ K`` with ``L`` the
-      per-grid log-sum-exp of the logits ``z`` (a contiguous max, one exp pass and a tiny GEMM
-      against a grid-indicator matrix) and ``K`` the fixed response of the zero-padded first
-      downstream convolution to a constant-1 grid; this avoids strided per-grid reductions,
-      which are slow on CPU;
+    - with several grids in ``channels_last`` layout, the per-grid log-sum-exp is a contiguous
+      max, one exp pass and a tiny GEMM against a grid-indicator matrix (strided per-grid
+      reductions are slow on CPU);
     - the last downstream convolution (4x4 -> 1x1) is a ``Linear``;
     - the convolution stacks optionally run in ``bfloat16`` and/or ``channels_last`` (oneDNN /
       AMX kernels); the log-softmax and all fully connected layers run in ``dtype`` (float32,
       or float64 for gradient checks).
 
     Rows are independent (no batch statistics), so batched Jacobians are exact per row.
+    bfloat16 is about 2x faster on AMX CPUs but, on trained models, moves the outputs by
+    ~1e-2 to 1e-1 (`benchmarks/surrogate_speed.py`), i.e. by more than an archive cell; the
+    surrogate config therefore defaults to float32.
 
     Args:
         kind: ``"occupancy"`` or ``"mlp"``.
@@ -412,9 +436,11 @@ class FastSurrogateNet(nn.Module):
             self._register("conv_first", [params["conv_first"]], conv=True)
             self._register("conv", params["conv"], conv=True)
             self._register("conv_out", [params["conv_out"]], conv=False)
-            self._register_lse_buffers(params)
+            self._register_lse_buffers()
 
-    def _register(self, name: str, layers: Sequence[tuple[torch.Tensor, torch.Tensor]], *, conv: bool):
+    def _register(
+        self, name: str, layers: Sequence[tuple[torch.Tensor, torch.Tensor]], *, conv: bool
+    ):
         self._counts[name] = len(layers)
         dtype = self.conv_dtype if conv else self.dtype
         for i, (w, b) in enumerate(layers):
@@ -424,24 +450,17 @@ class FastSurrogateNet(nn.Module):
             self.register_buffer(f"{name}_w{i}", w)
             self.register_buffer(f"{name}_b{i}", b.detach().to(dtype).contiguous())
 
-    def _register_lse_buffers(self, params: dict[str, Any]) -> None:
-        """Grid-indicator matrix and the constant-grid response ``K`` of the first conv."""
+    def _register_lse_buffers(self) -> None:
+        """Grid-indicator matrix ``(4C * 16 * 16, C)`` in the flattened memory order."""
         c = self.channels
-        w1 = params["conv_first"][0].detach().to(torch.float64)  # (O, 4C, 3, 3)
-        hw = int(params.get("phase_hw", 16))
-        grid_of_channel = torch.arange(4 * c) // 4
-        ind = torch.zeros(c, 4 * c, hw, hw, dtype=torch.float64)  # indicator per grid
-        ind[grid_of_channel, torch.arange(4 * c)] = 1.0
-        resp = F.conv2d(ind, w1, None, padding=1)  # (C, O, hw, hw)
-        if self.channels_last:
-            # Flattened NHWC order: (pixel, channel) with the channel innermost.
+        hw = GRID_SIZE // 2
+        ind = torch.zeros(c, 4 * c, hw, hw, dtype=self.dtype)
+        ind[torch.arange(4 * c) // 4, torch.arange(4 * c)] = 1.0
+        if self.channels_last:  # NHWC: (pixel, channel) with the channel innermost
             gsum = ind.permute(0, 2, 3, 1).reshape(c, -1).T
-            corr = resp.permute(0, 2, 3, 1).reshape(c, -1)
         else:
             gsum = ind.reshape(c, -1).T
-            corr = resp.reshape(c, -1)
-        self.register_buffer("grid_sum", gsum.to(self.dtype).contiguous())  # (4C*hw*hw, C)
-        self.register_buffer("lse_corr", corr.to(self.dtype).contiguous())  # (C, O*hw*hw)
+        self.register_buffer("grid_sum", gsum.contiguous())
 
     def _layers(self, name: str) -> list[tuple[torch.Tensor, torch.Tensor]]:
         return [
@@ -474,17 +493,21 @@ class FastSurrogateNet(nn.Module):
             scale, shift = _bn_scale_shift(o[1])
             w = o[0].weight.detach() * scale[None, :, None, None]  # (d, h1, 4, 4)
             d, h1 = w.shape[:2]
-            occ_in = (
-                w.reshape(d, h1 * 16).T.contiguous(),
-                (o[0].bias * scale + shift).repeat_interleave(16),
-            )
+            bias = (o[0].bias * scale + shift).detach()
+            if channels_last:  # output feature (4i + j) * h1 + c: already NHWC, no copy
+                occ_in = (w.permute(0, 2, 3, 1).reshape(d, 16 * h1).T.contiguous(), bias.repeat(16))
+            else:  # output feature 16 c + 4i + j: NCHW
+                occ_in = (w.reshape(d, h1 * 16).T.contiguous(), bias.repeat_interleave(16))
             c = list(pred.conv_layers)
             w_out, b_out = fold_conv(c[9], c[10])
             params = {
                 "channels": occ.channels,
                 "h1": h1,
                 "occ_in": occ_in,
-                "occ_up": [fold_convT_subpixel(o[3], o[4]), fold_convT_subpixel(o[6], o[7])],
+                "occ_up": [
+                    fold_convT_subpixel(o[3], o[4], phase_major=channels_last),
+                    fold_convT_subpixel(o[6], o[7], phase_major=channels_last),
+                ],
                 "occ_last": fold_convT_subpixel(o[9], o[10]),
                 "conv_first": fold_conv_phase(c[0], c[1]),
                 "conv": [fold_conv(c[3], c[4]), fold_conv(c[6], c[7])],
@@ -543,11 +566,14 @@ class FastSurrogateNet(nn.Module):
         Channel ``4c + 2a + b`` at ``(i, j)`` is cell ``(2i + a, 2j + b)`` of grid ``c``.
         """
         ((w, b),) = self._layers("occ_in")
-        h = F.relu(F.linear(x, w, b)).reshape(-1, self.h1, 4, 4).to(self.conv_dtype)
+        h = F.relu(F.linear(x, w, b)).to(self.conv_dtype)
         if self.channels_last:
-            h = h.contiguous(memory_format=torch.channels_last)
+            h = h.view(-1, 4, 4, self.h1).permute(0, 3, 1, 2)
+        else:
+            h = h.view(-1, self.h1, 4, 4)
         for w, b in self._layers("occ_up"):
-            h = F.pixel_shuffle(self._conv(h, w, b, stride=1, padding=1, act="relu"), 2)
+            h = self._conv(h, w, b, stride=1, padding=1, act="relu")
+            h = shuffle_phase_major(h) if self.channels_last else F.pixel_shuffle(h, 2)
         ((w, b),) = self._layers("occ_last")
         return self._conv(h, w, b, stride=1, padding=1, act=None)
 
@@ -555,21 +581,30 @@ class FastSurrogateNet(nn.Module):
         """Per-grid log-sum-exp ``(B, C)`` of phase-layout logits (in ``self.dtype``)."""
         zf = self._flat(z).to(self.dtype)
         m = zf.amax(dim=1, keepdim=True)
-        s = torch.exp(zf - m) @ self.grid_sum
+        s = torch.sub(zf, m).exp_() @ self.grid_sum
         if self.channels > 1 and bool((s < 1e-30).any()):
             # One grid far below the other one's maximum (float32 underflow): exact fallback.
             bsz = z.shape[0]
             return torch.logsumexp(z.to(self.dtype).contiguous().view(bsz, self.channels, -1), 2)
         return m + torch.log(s)
 
+    def _log_occupancy(self, z: torch.Tensor) -> torch.Tensor:
+        """Log-softmax of each grid of phase-layout logits; same shape, dtype and layout as z."""
+        bsz, c4, hh, ww = z.shape
+        if not self.channels_last or self.channels == 1:
+            # Each grid is one contiguous block of memory (NCHW, or NHWC with a single grid).
+            flat = self._flat(z).to(self.dtype).view(bsz, self.channels, -1)
+            g = torch.log_softmax(flat, dim=2).to(z.dtype)
+            return self._unflat(g.view(bsz, -1), z.shape)
+        lse = self._grid_lse(z).repeat_interleave(4, dim=1)
+        return (z.to(self.dtype) - lse[:, :, None, None]).to(z.dtype)
+
     def occupancy(self, x: torch.Tensor) -> torch.Tensor:
         """Log-occupancy grids ``(B, C, 32, 32)`` (``self.dtype``), like ``OccupancyNet.forward``."""
         if self.kind != "occupancy":
             raise ValueError("the mlp surrogate has no occupancy stage")
-        z = self._logits(x.to(self.dtype))
-        lse = self._grid_lse(z)
-        g = z.to(self.dtype).contiguous() - lse.repeat_interleave(4, dim=1)[:, :, None, None]
-        return F.pixel_shuffle(g, 2).contiguous()
+        g = self._log_occupancy(self._logits(x.to(self.dtype)))
+        return F.pixel_shuffle(g.to(self.dtype).contiguous(), 2).contiguous()
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         """Predicts ``(B, 3)`` = ``[objective / N, m1, m2]`` for θ ``(B, d)`` (``self.dtype``)."""
@@ -578,13 +613,9 @@ class FastSurrogateNet(nn.Module):
         for w, b in self._layers("sol"):
             h = F.relu(F.linear(h, w, b))
         if self.kind == "occupancy":
-            z = self._logits(x)
-            lse = self._grid_lse(z)
+            g = self._log_occupancy(self._logits(x))
             ((w, b),) = self._layers("conv_first")
-            y = self._conv(z, w, b, stride=1, padding=1, act=None)
-            # conv(z - lse) = conv(z) - lse @ K  (K: response to a constant-1 grid).
-            yf = torch.addmm(self._flat(y).to(self.dtype), lse, self.lse_corr, alpha=-1.0)
-            g = F.leaky_relu(self._unflat(yf.to(self.conv_dtype), y.shape), self.leaky_slope, inplace=True)
+            g = self._conv(g, w, b, stride=1, padding=1, act="leaky_relu")
             for w, b in self._layers("conv"):
                 g = self._conv(g, w, b, stride=2, padding=1, act="leaky_relu")
             ((w, b),) = self._layers("conv_out")

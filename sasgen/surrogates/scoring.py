@@ -20,6 +20,7 @@ measures and, for the Jacobian variant, the Jacobian row all finite). The caller
 
 from __future__ import annotations
 
+import functools
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -61,12 +62,14 @@ class SurrogateJacobianScores(NamedTuple):
     finite: np.ndarray
 
 
+@functools.lru_cache(maxsize=32)
 def _one_hot_blocks(rows: int, batch: int, *, dtype: torch.dtype, device: torch.device):
-    """``(rows * batch, rows)`` selector: replica ``k`` (rows ``k*B .. (k+1)*B-1``) -> column k."""
-    sel = torch.zeros(rows, batch, rows, dtype=dtype, device=device)
-    idx = torch.arange(rows, device=device)
-    sel[idx, :, idx] = 1.0
-    return sel.reshape(rows * batch, rows)
+    """``(rows * batch, rows)`` selector: replica ``k`` (rows ``k*B .. (k+1)*B-1``) -> column k.
+
+    Cached (read-only use: it only serves as ``grad_outputs``).
+    """
+    eye = torch.eye(rows, dtype=dtype, device=device)
+    return eye.repeat_interleave(batch, dim=0)
 
 
 class SurrogateScorer:
@@ -121,6 +124,8 @@ class SurrogateScorer:
         Uses the model's fast inference path (see ``inference`` in the surrogate config).
         """
         x = self._raw(raw_solutions)
+        if x.shape[0] == 0:
+            return SurrogateScores(np.zeros(0), np.zeros((0, self.measure_dim)), np.zeros(0, bool))
         model = self.model
         with torch.inference_mode():
             reg, extra = self._analytic(x)
@@ -137,6 +142,13 @@ class SurrogateScorer:
         """
         x = self._raw(raw_solutions)
         b, d = x.shape
+        if b == 0:
+            return SurrogateJacobianScores(
+                np.zeros(0),
+                np.zeros((0, self.measure_dim)),
+                np.zeros((0, 1 + self.measure_dim, d)),
+                np.zeros(0, bool),
+            )
         model = self.model
         dev, dt = model.device, model.jacobian_dtype
         n_out = 3

@@ -47,7 +47,9 @@ def test_log_softmax_normalized_per_channel(channels):
 def test_paper_layer_sizes():
     occ = OccupancyNet(solution_dim=9, channels=2)
     convts = [m for m in occ.layers if isinstance(m, torch.nn.ConvTranspose2d)]
-    assert [(m.in_channels, m.out_channels, m.kernel_size, m.stride, m.padding) for m in convts] == [
+    assert [
+        (m.in_channels, m.out_channels, m.kernel_size, m.stride, m.padding) for m in convts
+    ] == [
         (9, 32, (4, 4), (1, 1), (0, 0)),
         (32, 16, (4, 4), (2, 2), (1, 1)),
         (16, 8, (4, 4), (2, 2), (1, 1)),
@@ -158,3 +160,19 @@ def test_fast_net_bfloat16_runs():
     assert y.dtype == torch.float32 and y.shape == (10, 3)
     assert np.isfinite(y.numpy()).all()
     assert (y - ref).abs().max() < 0.5  # bf16 is approximate (see the benchmark for figures)
+
+
+def test_grid_log_sum_exp_fast_path_and_underflow_fallback():
+    occ = OccupancyNet(solution_dim=9, channels=2).eval()
+    pred = PredictNet(solution_dim=9, channels=2, fusion="auto").eval()
+    fast = FastSurrogateNet.from_eager(occ=occ, pred=pred, channels_last=True)
+    z = torch.randn(3, 8, 16, 16).contiguous(memory_format=torch.channels_last)
+    exact = torch.logsumexp(z.contiguous().view(3, 2, -1), dim=2)
+    assert torch.allclose(fast._grid_lse(z), exact, atol=1e-5)
+    far = z.clone()
+    far[:, 4:] -= 200.0  # grid 1 underflows against grid 0's maximum in float32
+    exact_far = torch.logsumexp(far.contiguous().view(3, 2, -1), dim=2)
+    assert torch.allclose(fast._grid_lse(far), exact_far, atol=1e-4)
+    g = fast._log_occupancy(far)
+    sums = torch.nn.functional.pixel_shuffle(g.contiguous(), 2).exp().sum(dim=(2, 3))
+    assert torch.allclose(sums, torch.ones(3, 2), atol=1e-5)

@@ -125,3 +125,13 @@ def test_nonfinite_rows_are_masked_not_raised():
     model.rebuild_fast()
     assert not scorer.score(raw).finite.any()
     assert not scorer.score_with_jacobian(raw).finite.any()
+
+
+def test_empty_batch():
+    domain = CollabLikeDomain(9)
+    scorer = SurrogateScorer(model_for(domain), domain)
+    empty = np.zeros((0, 9))
+    res = scorer.score(empty)
+    assert res.objective.shape == (0,) and res.measures.shape == (0, 5)
+    jres = scorer.score_with_jacobian(empty)
+    assert jres.jacobian.shape == (0, 6, 9) and jres.finite.shape == (0,)
