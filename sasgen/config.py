@@ -154,7 +154,7 @@ class EvalConfig:
     address: str | None = None  # dask scheduler address; None = LocalCluster
     scheduler_file: str | None = None
     n_workers: int | None = None  # None = number of cores
-    chunk_size: int = 4  # solutions per task
+    chunk_size: int = 16  # solutions per task
     timeout_s: float = 60.0  # per-scenario wall-clock limit
     dashboard: bool = False
 

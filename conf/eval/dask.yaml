@@ -4,6 +4,6 @@ kind: dask
 address: null
 scheduler_file: null
 n_workers: null
-chunk_size: 4
+chunk_size: 16         # solutions per task (measured best on teleop: 16)
 timeout_s: 60.0
 dashboard: false
