@@ -245,7 +245,7 @@ class HumanMDP:
             if not is_goal[gi].any():
                 raise ScenarioError(
                     f"MDP grid of goal {gi} has no goal cell (goal {gi} shares cell "
-                    f"{tuple(self.goal_cells[gi])} with another goal): value iteration cannot "
+                    f"{tuple(int(c) for c in self.goal_cells[gi])} with another goal): value iteration cannot "
                     "converge"
                 )
         obstacle = flat_types == OBSTACLE  # (G, N)
