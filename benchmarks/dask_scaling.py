@@ -21,6 +21,31 @@ import numpy as np  # noqa: E402
 from support import compose_config  # noqa: E402
 
 
+def _burn(n: int) -> float:
+    t0 = time.perf_counter()
+    s = 0
+    for i in range(n):
+        s += i * i
+    return time.perf_counter() - t0
+
+
+def machine_ceiling(workers: int, n: int = 10_000_000) -> float:
+    """Speed-up of ``workers`` processes of pure Python over one: what the cores really give.
+
+    On shared VMs two vCPUs often deliver well under 2x (measured here: 1.43x-1.99x between
+    runs), so the Dask ratio is reported next to this control.
+    """
+    import multiprocessing as mp
+
+    t_serial = sum(_burn(n) for _ in range(workers))
+    with mp.get_context("spawn").Pool(workers) as pool:
+        pool.map(_burn, [1000] * workers)  # start-up
+        t0 = time.perf_counter()
+        pool.map(_burn, [n] * workers)
+        t_par = time.perf_counter() - t0
+    return t_serial / t_par
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--n", type=int, default=400)
@@ -58,6 +83,9 @@ def main() -> None:
     print(f"dask   : {args.n / t_dask:8.1f} scenarios/s ({args.workers} workers, chunk {args.chunk})")
     print(f"speed-up dask/serial: {t_serial / t_dask:.2f}x  (per worker: "
           f"{t_serial / t_dask / args.workers:.2f})   identical results: {same}")
+    ceiling = machine_ceiling(args.workers)
+    print(f"control: {args.workers} pure-Python processes give {ceiling:.2f}x on this machine; "
+          f"Dask reaches {t_serial / t_dask / ceiling:.0%} of that")
 
 
 if __name__ == "__main__":
