@@ -7,28 +7,22 @@ experiment has no finished runs.
 
 from __future__ import annotations
 
-import logging
-import sys
-
-from sasgen.report.config import ReportConfig, UsageError, parse_args, usage
+from sasgen.report.config import ReportConfig, run_command
 
 
 def main(argv: list[str] | None = None) -> int:
     """Command-line entry point."""
-    argv = list(sys.argv[1:] if argv is None else argv)
-    if any(a in ("-h", "--help", "help") for a in argv):
-        print(__doc__)
-        print(usage(ReportConfig, "python -m sasgen.report"))
-        return 0
-    logging.basicConfig(level=logging.INFO, format="[%(name)s] %(message)s")
-    from sasgen.report.build import build_report
 
-    try:
-        cfg = parse_args(ReportConfig, "report", argv)
-        outcome = build_report(cfg)
-    except (UsageError, LookupError, ValueError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+    def build(cfg):
+        from sasgen.report.build import build_report
+
+        return build_report(cfg)
+
+    ran = run_command(argv, schema=ReportConfig, section="report", doc=__doc__,
+                      command="python -m sasgen.report", build=build)
+    if isinstance(ran, int):
+        return ran
+    cfg, outcome = ran
     print(f"report of {cfg.experiment}: {sum(len(g.runs) for g in outcome.groups)} runs, "
           f"{len(outcome.groups)} groups -> {outcome.out}")
     for f in outcome.files:

@@ -41,7 +41,19 @@ class UsageError(ValueError):
 
 
 @dataclasses.dataclass
-class ReportConfig:
+class RunSelection:
+    """Which runs a report command reads (fields shared by the report commands)."""
+
+    experiment: str = "???"
+    tracking_uri: str = "sqlite:///mlflow.db"
+    out: str | None = None
+    domains: List[str] = dataclasses.field(default_factory=list)
+    algos: List[str] = dataclasses.field(default_factory=list)
+    group_by: List[str] = dataclasses.field(default_factory=list)
+
+
+@dataclasses.dataclass
+class ReportConfig(RunSelection):
     """``python -m sasgen.report``: tables, curves, heatmaps and tests of an MLflow experiment.
 
     Attributes:
@@ -60,12 +72,6 @@ class ReportConfig:
         log_to_mlflow: Also log everything as artifacts of a new ``report`` run.
     """
 
-    experiment: str = "???"
-    tracking_uri: str = "sqlite:///mlflow.db"
-    out: str | None = None
-    domains: List[str] = dataclasses.field(default_factory=list)
-    algos: List[str] = dataclasses.field(default_factory=list)
-    group_by: List[str] = dataclasses.field(default_factory=list)
     grid_points: int = 200
     heatmap_run: str = "first_seed"
     heatmap_scale: str = "range"
@@ -74,7 +80,7 @@ class ReportConfig:
 
 
 @dataclasses.dataclass
-class SurrogateTableConfig:
+class SurrogateTableConfig(RunSelection):
     """``python -m sasgen.report.surrogate_table``: cross-run surrogate errors (paper Table 1).
 
     Attributes:
@@ -89,12 +95,6 @@ class SurrogateTableConfig:
         log_to_mlflow: Also log the tables as artifacts of a new ``report`` run.
     """
 
-    experiment: str = "???"
-    tracking_uri: str = "sqlite:///mlflow.db"
-    out: str | None = None
-    domains: List[str] = dataclasses.field(default_factory=list)
-    algos: List[str] = dataclasses.field(default_factory=list)
-    group_by: List[str] = dataclasses.field(default_factory=list)
     device: str = "cpu"
     batch_size: int = 1000
     log_to_mlflow: bool = True
@@ -233,3 +233,35 @@ def usage(schema: type, command: str) -> str:
 def experiments_of(cfg: Any) -> list[str]:
     """The experiment names of a comma-separated ``experiment`` value."""
     return [e.strip() for e in str(cfg.experiment).split(",") if e.strip()]
+
+
+def run_command(
+    argv: list[str] | None,
+    *,
+    schema: type,
+    section: str,
+    doc: str | None,
+    command: str,
+    build: Any,
+    errors: tuple[type[BaseException], ...] = (UsageError, LookupError, ValueError),
+    flags: tuple[str, ...] = (),
+) -> tuple[DictConfig, Any] | int:
+    """The report commands' shared skeleton: ``--help``, logging, parse, build.
+
+    Returns ``(cfg, outcome)``, or an exit status when the command ends early (0 after
+    ``--help``, 2 after one of ``errors``, printed as ``error: ...``).
+    """
+    import logging
+
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if any(a in ("-h", "--help", "help") for a in argv):
+        print(doc)
+        print(usage(schema, command))
+        return 0
+    logging.basicConfig(level=logging.INFO, format="[%(name)s] %(message)s")
+    try:
+        cfg = parse_args(schema, section, argv, flags=flags)
+        return cfg, build(cfg)
+    except errors as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2

@@ -25,7 +25,6 @@ import dataclasses
 import json
 import logging
 import math
-import sys
 import tempfile
 from collections.abc import Sequence
 from pathlib import Path
@@ -35,7 +34,7 @@ import numpy as np
 import pandas as pd
 from omegaconf import DictConfig, OmegaConf
 
-from sasgen.report.config import ReplayConfig, UsageError, parse_args, usage
+from sasgen.report.config import ReplayConfig, UsageError, run_command
 from sasgen.report.runs import client_for, download_artifact
 
 __all__ = [
@@ -306,18 +305,12 @@ def replay(cfg: DictConfig, *, client=None) -> ReplayOutcome:
 
 def main(argv: list[str] | None = None) -> int:
     """Command-line entry point (see the module docstring)."""
-    argv = list(sys.argv[1:] if argv is None else argv)
-    if any(a in ("-h", "--help", "help") for a in argv):
-        print(__doc__)
-        print(usage(ReplayConfig, "python -m sasgen.report.replay"))
-        return 0
-    logging.basicConfig(level=logging.INFO, format="[%(name)s] %(message)s")
-    try:
-        cfg = parse_args(ReplayConfig, "replay", argv, flags=("best",))
-        outcome = replay(cfg)
-    except (UsageError, LookupError, FileNotFoundError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+    ran = run_command(argv, schema=ReplayConfig, section="replay", doc=__doc__,
+                      command="python -m sasgen.report.replay", build=replay,
+                      errors=(UsageError, LookupError, FileNotFoundError), flags=("best",))
+    if isinstance(ran, int):
+        return ran
+    cfg, outcome = ran
     c = outcome.check
     verdict = "EXACT" if c.exact else ("MISMATCH" if c.ok else f"FAILED ({c.reason})")
     print(f"replay {outcome.elite.pick} (cell {outcome.elite.cell}, eval seed "

@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import dataclasses
 import logging
-import sys
 import tempfile
 from collections.abc import Sequence
 from pathlib import Path
@@ -23,7 +22,7 @@ from pathlib import Path
 import pandas as pd
 from omegaconf import DictConfig, OmegaConf
 
-from sasgen.report.config import SurrogateTableConfig, UsageError, experiments_of, parse_args, usage
+from sasgen.report.config import SurrogateTableConfig, experiments_of, run_command
 from sasgen.report.domain_info import DomainInfo, domain_info
 from sasgen.report.publish import log_report_run
 from sasgen.report.runs import (
@@ -212,24 +211,23 @@ def build_surrogate_table(
     return SurrogateTableOutcome(out=out, files=files, run_id=run_id, pairs=pairs, table=table)
 
 
+def _build_or_explain(cfg: DictConfig) -> SurrogateTableOutcome:
+    try:
+        return build_surrogate_table(cfg)
+    except ImportError as exc:
+        raise LookupError(
+            f"the surrogate package is not usable ({exc}); sasgen.surrogates must provide "
+            "SurrogateModel.load and SurrogateDataset.load"
+        ) from exc
+
+
 def main(argv: list[str] | None = None) -> int:
     """Command-line entry point (see the module docstring)."""
-    argv = list(sys.argv[1:] if argv is None else argv)
-    if any(a in ("-h", "--help", "help") for a in argv):
-        print(__doc__)
-        print(usage(SurrogateTableConfig, "python -m sasgen.report.surrogate_table"))
-        return 0
-    logging.basicConfig(level=logging.INFO, format="[%(name)s] %(message)s")
-    try:
-        cfg = parse_args(SurrogateTableConfig, "surrogate_table", argv)
-        outcome = build_surrogate_table(cfg)
-    except (UsageError, LookupError, ValueError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    except ImportError as exc:
-        print(f"error: the surrogate package is not usable ({exc}); sasgen.surrogates must "
-              "provide SurrogateModel.load and SurrogateDataset.load", file=sys.stderr)
-        return 2
+    ran = run_command(argv, schema=SurrogateTableConfig, section="surrogate_table", doc=__doc__,
+                      command="python -m sasgen.report.surrogate_table", build=_build_or_explain)
+    if isinstance(ran, int):
+        return ran
+    cfg, outcome = ran
     print(f"surrogate table of {cfg.experiment}: {len(outcome.pairs)} pairs -> {outcome.out}")
     for f in outcome.files:
         print(f"  wrote {f}")
