@@ -97,3 +97,17 @@ PY
       "out=$REPORT_DIR/$name/replays/$id" "$@" || echo "WARNING: replay of $id did not reproduce" >&2
   done
 }
+
+# study MLFLOW_EXPERIMENT BASELINES_CONFIG SURROGATE_CONFIG: the baseline sweep, the surrogate
+# sweep (when sasgen.surrogates is usable), then the report and the surrogate error table.
+study() {
+  local name=$1 baselines=$2 surrogates=$3
+  sweep "$baselines" "$name"
+  if use_surrogates "$surrogates"; then
+    sweep "$surrogates" "$name"
+  fi
+  report "$name"
+  if use_surrogates "$surrogates" 2>/dev/null; then
+    surrogate_report "$name"
+  fi
+}

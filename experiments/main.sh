@@ -5,11 +5,4 @@
 #   SMOKE=1 experiments/main.sh         # quick check (budget 60, 2 seeds)
 source "$(dirname "$0")/_lib.sh"
 NAME=$(exp_name paper-main)
-sweep main_baselines "$NAME"
-if use_surrogates main_surrogate; then
-  sweep main_surrogate "$NAME"
-fi
-report "$NAME"
-if use_surrogates main_surrogate 2>/dev/null; then
-  surrogate_report "$NAME"
-fi
+study "$NAME" main_baselines main_surrogate
