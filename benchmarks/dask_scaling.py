@@ -1,15 +1,19 @@
 """Teleop evaluation throughput: serial vs Dask LocalCluster (issue target: >= 1.7x on 2 cores).
 
-    python benchmarks/dask_scaling.py [--n 400] [--workers 2] [--chunk 4]
+    python benchmarks/dask_scaling.py [--n 400] [--workers 2] [--chunk 16] [--rounds 3]
 
 Prints scenarios/s for the serial evaluator and for Dask, and their ratio. The same random
-scenarios (and seeds) are used for both, and the results are checked to be identical.
+scenarios (and seeds) are used for both, and the results are checked to be identical. Every
+Dask worker is warmed up (domain built) before timing, serial and Dask rounds alternate, and
+the CPU steal of each round (time the hypervisor gave other guests, from ``/proc/stat``) is
+printed: on a shared VM it is what limits the speed-up.
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import statistics
 import sys
 import time
 from pathlib import Path
@@ -46,12 +50,31 @@ def machine_ceiling(workers: int, n: int = 10_000_000) -> float:
     return t_serial / t_par
 
 
+def _cpu_times() -> list[int] | None:
+    """Aggregate ``/proc/stat`` CPU counters (Linux), or None."""
+    try:
+        with open("/proc/stat") as f:
+            return [int(v) for v in f.readline().split()[1:]]
+    except OSError:
+        return None
+
+
+def steal_share(before: list[int] | None, after: list[int] | None) -> float:
+    """Share of CPU time the hypervisor gave to other guests (``steal``) between two reads."""
+    if before is None or after is None or len(before) < 8:
+        return float("nan")
+    delta = [b - a for a, b in zip(before, after)]
+    total = sum(delta[:8])
+    return delta[7] / total if total else float("nan")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--n", type=int, default=400)
     ap.add_argument("--workers", type=int, default=os.cpu_count() or 2)
     ap.add_argument("--chunk", type=int, default=16)
     ap.add_argument("--domain", default="teleop")
+    ap.add_argument("--rounds", type=int, default=3, help="interleaved serial/Dask rounds")
     args = ap.parse_args()
 
     from sasgen.domains import build_domain
@@ -66,26 +89,42 @@ def main() -> None:
 
     serial = SerialEvaluator(domain_cfg=cfg, timeout_s=0)
     serial.evaluate(sols[:4], seeds[:4])  # warm-up: build the domain in this process
-    t0 = time.perf_counter()
-    ref = serial.evaluate(sols, seeds)
-    t_serial = time.perf_counter() - t0
-
-    with DaskEvaluator(domain_cfg=cfg, n_workers=args.workers, chunk_size=args.chunk,
-                       timeout_s=0) as ev:
-        ev.evaluate(sols[: 4 * args.workers], seeds[: 4 * args.workers])  # warm-up workers
-        t0 = time.perf_counter()
-        out = ev.evaluate(sols, seeds)
-        t_dask = time.perf_counter() - t0
-    same = all(a.objective == b.objective and np.array_equal(a.measures, b.measures)
-               for a, b in zip(ref, out))
-    print(f"domain {args.domain}: {args.n} scenarios")
-    print(f"serial : {args.n / t_serial:8.1f} scenarios/s (1 core)")
-    print(f"dask   : {args.n / t_dask:8.1f} scenarios/s ({args.workers} workers, chunk {args.chunk})")
-    print(f"speed-up dask/serial: {t_serial / t_dask:.2f}x  (per worker: "
-          f"{t_serial / t_dask / args.workers:.2f})   identical results: {same}")
+    t_serial, t_dask, steal_s, steal_d = [], [], [], []
+    same = True
+    # Serial and Dask rounds alternate, so that a slow phase of a shared host hits both sides
+    # alike. The cluster only lives during its own rounds: its scheduler and client threads
+    # share this process's GIL and would slow the serial rounds down.
+    for _ in range(args.rounds):
+        c0, t0 = _cpu_times(), time.perf_counter()
+        ref = serial.evaluate(sols, seeds)
+        t_serial.append(time.perf_counter() - t0)
+        steal_s.append(steal_share(c0, _cpu_times()))
+        with DaskEvaluator(domain_cfg=cfg, n_workers=args.workers, chunk_size=args.chunk,
+                           timeout_s=0) as ev:
+            ev.warm_up(sols[:4], seeds[:4])  # every worker builds its domain before timing
+            c0, t0 = _cpu_times(), time.perf_counter()
+            out = ev.evaluate(sols, seeds)
+            t_dask.append(time.perf_counter() - t0)
+            steal_d.append(steal_share(c0, _cpu_times()))
+        same &= all(a.objective == b.objective and np.array_equal(a.measures, b.measures)
+                    for a, b in zip(ref, out))
+    ratios = [s / d for s, d in zip(t_serial, t_dask)]
+    best = min(t_serial) / min(t_dask)
+    print(f"domain {args.domain}: {args.n} scenarios, {args.rounds} interleaved rounds")
+    print(f"serial : {args.n / min(t_serial):8.1f} scenarios/s best, "
+          f"{args.n / statistics.median(t_serial):8.1f} median (1 core)")
+    print(f"dask   : {args.n / min(t_dask):8.1f} scenarios/s best, "
+          f"{args.n / statistics.median(t_dask):8.1f} median ({args.workers} workers, "
+          f"chunk {args.chunk})")
+    print(f"speed-up dask/serial: {best:.2f}x best/best, per round "
+          + ", ".join(f"{r:.2f}x" for r in ratios)
+          + f" (per worker: {best / args.workers:.2f})   identical results: {same}")
+    print("CPU steal by other guests: serial rounds "
+          + ", ".join(f"{100 * v:.0f}%" for v in steal_s) + "; Dask rounds "
+          + ", ".join(f"{100 * v:.0f}%" for v in steal_d))
     ceiling = machine_ceiling(args.workers)
     print(f"control: {args.workers} pure-Python processes give {ceiling:.2f}x on this machine; "
-          f"Dask reaches {t_serial / t_dask / ceiling:.0%} of that")
+          f"Dask reaches {best / ceiling:.0%} of that")
 
 
 if __name__ == "__main__":

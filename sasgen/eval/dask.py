@@ -83,6 +83,18 @@ class DaskEvaluator(Evaluator):
             self.client = Client(self._cluster)
         self.client.register_worker_callbacks(_worker_setup)
 
+    def warm_up(self, solutions: np.ndarray, seeds: np.ndarray) -> int:
+        """Evaluates ``solutions`` once on EVERY worker, so that each builds its domain.
+
+        A fresh worker pays the domain's start-up (imports, PyBullet world, URDF) on its first
+        task; a benchmark that warms up through ``evaluate`` reaches only the worker that got
+        the task. Results are discarded. Returns the number of workers warmed up.
+        """
+        solutions = np.asarray(solutions, dtype=np.float64)
+        out = self.client.run(evaluate_chunk, self._domain_cfg, solutions, np.asarray(seeds),
+                              False, 0.0)
+        return len(out)
+
     @property
     def n_workers(self) -> int:
         return len(self.client.scheduler_info()["workers"])

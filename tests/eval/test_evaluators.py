@@ -48,6 +48,12 @@ def test_wrong_size_solution_is_a_clear_error(teleop_cfg):
     assert not res[0].ok and "non-finite" in res[0].reason
 
 
+def _cached_domains() -> int:
+    from sasgen.eval import worker
+
+    return len(worker._DOMAINS)
+
+
 def test_dask_matches_local_and_survives_faults(tmp_path):
     """eval=dask (2-worker LocalCluster) gives the same final archive as eval=local."""
     common = ["algo=cma_mae", "domain=teleop", "budget=60", "seed=4", "progress=false",
@@ -64,6 +70,10 @@ def test_dask_matches_local_and_survives_faults(tmp_path):
         serial = SerialEvaluator(domain_cfg=cfg).evaluate(sols, np.arange(4))
         results = ev.evaluate(sols, np.arange(4))
         assert [r.objective for r in results] == [r.objective for r in serial]
+        # warm_up reaches every worker (evaluate's chunks may all land on one of them)
+        assert ev.warm_up(sols[:1], np.arange(1)) == 2
+        cached = ev.client.run(_cached_domains)
+        assert sorted(cached.values()) == [1, 1]
 
         def patch_hang():
             from sasgen.domains.teleop import TeleopDomain
