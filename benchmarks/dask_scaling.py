@@ -25,29 +25,36 @@ import numpy as np  # noqa: E402
 from support import compose_config  # noqa: E402
 
 
-def _burn(n: int) -> float:
-    t0 = time.perf_counter()
-    s = 0
-    for i in range(n):
-        s += i * i
-    return time.perf_counter() - t0
+def _pool_init(domain_cfg: dict) -> None:
+    from sasgen.eval.worker import get_domain
+
+    get_domain(domain_cfg)  # build the domain (PyBullet world) once per process
 
 
-def machine_ceiling(workers: int, n: int = 10_000_000) -> float:
-    """Speed-up of ``workers`` processes of pure Python over one: what the cores really give.
+def _pool_eval(job: tuple) -> int:
+    from sasgen.eval.worker import evaluate_chunk
 
-    On shared VMs two vCPUs often deliver well under 2x (measured here: 1.43x-1.99x between
-    runs), so the Dask ratio is reported next to this control.
+    domain_cfg, sols, seeds = job
+    return len(evaluate_chunk(domain_cfg, sols, seeds))
+
+
+def process_pool_time(domain_cfg: dict, sols: np.ndarray, seeds: np.ndarray, workers: int) -> float:
+    """Wall time of ``workers`` plain processes, each evaluating a static 1/workers slice.
+
+    The control: what the cores deliver for THIS workload with no scheduler at all (no task
+    queue, no load balancing, no result transfer beyond a count). On shared VMs two vCPUs
+    often give well under 2x, so the Dask ratio is reported next to this one.
     """
     import multiprocessing as mp
 
-    t_serial = sum(_burn(n) for _ in range(workers))
-    with mp.get_context("spawn").Pool(workers) as pool:
-        pool.map(_burn, [1000] * workers)  # start-up
+    parts = np.array_split(np.arange(len(sols)), workers)
+    jobs = [(domain_cfg, sols[p], seeds[p]) for p in parts]
+    with mp.get_context("spawn").Pool(workers, initializer=_pool_init,
+                                      initargs=(domain_cfg,)) as pool:
+        pool.map(_pool_eval, [(domain_cfg, sols[:2], seeds[:2])] * workers, chunksize=1)
         t0 = time.perf_counter()
-        pool.map(_burn, [n] * workers)
-        t_par = time.perf_counter() - t0
-    return t_serial / t_par
+        pool.map(_pool_eval, jobs, chunksize=1)
+        return time.perf_counter() - t0
 
 
 def _cpu_times() -> list[int] | None:
@@ -80,6 +87,7 @@ def main() -> None:
     from sasgen.domains import build_domain
     from sasgen.eval import SerialEvaluator
     from sasgen.eval.dask import DaskEvaluator
+    from sasgen.eval.local import domain_cfg_dict
 
     cfg = compose_config([f"domain={args.domain}"]).domain
     domain = build_domain(cfg)
@@ -89,7 +97,8 @@ def main() -> None:
 
     serial = SerialEvaluator(domain_cfg=cfg, timeout_s=0)
     serial.evaluate(sols[:4], seeds[:4])  # warm-up: build the domain in this process
-    t_serial, t_dask, steal_s, steal_d = [], [], [], []
+    t_serial, t_dask, t_pool, steal_s, steal_d = [], [], [], [], []
+    plain_cfg = domain_cfg_dict(cfg)
     same = True
     # Serial and Dask rounds alternate, so that a slow phase of a shared host hits both sides
     # alike. The cluster only lives during its own rounds: its scheduler and client threads
@@ -108,6 +117,7 @@ def main() -> None:
             steal_d.append(steal_share(c0, _cpu_times()))
         same &= all(a.objective == b.objective and np.array_equal(a.measures, b.measures)
                     for a, b in zip(ref, out))
+        t_pool.append(process_pool_time(plain_cfg, sols, seeds, args.workers))
     ratios = [s / d for s, d in zip(t_serial, t_dask)]
     best = min(t_serial) / min(t_dask)
     print(f"domain {args.domain}: {args.n} scenarios, {args.rounds} interleaved rounds")
@@ -122,10 +132,11 @@ def main() -> None:
     print("CPU steal by other guests: serial rounds "
           + ", ".join(f"{100 * v:.0f}%" for v in steal_s) + "; Dask rounds "
           + ", ".join(f"{100 * v:.0f}%" for v in steal_d))
-    ceiling = machine_ceiling(args.workers)
-    print(f"control: {args.workers} pure-Python processes give {ceiling:.2f}x on this machine; "
-          f"Dask reaches {best / ceiling:.0%} of that")
-
+    pool_best = min(t_serial) / min(t_pool)
+    print(f"control: {args.workers} plain processes on static slices (no scheduler) give "
+          f"{pool_best:.2f}x best/best, per round "
+          + ", ".join(f"{s / p:.2f}x" for s, p in zip(t_serial, t_pool))
+          + f"; Dask reaches {min(t_pool) / min(t_dask):.0%} of that")
 
 if __name__ == "__main__":
     main()

@@ -44,8 +44,11 @@ training:                        # search.md §6.3
 inference:
   fast: true                     # BatchNorm-folded, sub-pixel FastSurrogateNet (same function, ~1e-5)
   # Convolution dtype: float32 | bfloat16 | float64 | auto (= bfloat16 where supported).
-  # bfloat16 (AMX) is ~2x faster but moves predictions by up to ~0.05-0.1 on trained models
-  # (benchmarks/surrogate_speed.py), more than an archive cell (teleop m2: 0.00112): keep float32.
+  # float32 (default) is the paper's precision. bfloat16 (AMX) makes the SAS / DSAS inner loop
+  # 1.3-1.8x faster (benchmarks/inner_loop.py) but moves predictions by up to ~0.03-0.13 on
+  # trained models: most elites change surrogate-archive cell, a third (collab1) to two thirds
+  # (teleop) change downsample block -- less than the float32 surrogate's own in-sample error
+  # against the true measures. README, "Surrogate inference precision". The CPU preset uses auto.
   dtype: float32
   channels_last: true
   jacobian_dtype: float32        # DSAS Jacobian net: float32 | float64

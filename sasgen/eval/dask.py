@@ -31,6 +31,16 @@ __all__ = ["DaskEvaluator"]
 log = logging.getLogger("sasgen")
 
 
+# Without a dashboard nobody reads the workers' statistical profiler (it samples the task
+# thread's stack every 10 ms, taking the GIL from the evaluation) or the 0.5 s system monitor.
+# Switching them off raised the 2-core teleop speed-up from a median 1.64x to 1.75x per round
+# (benchmarks/dask_scaling.py). Nannies pass this config on to their worker processes.
+_QUIET = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.system-monitor.interval": "2s",
+}
+
+
 def _worker_setup() -> None:
     os.environ["OMP_NUM_THREADS"] = "1"
     try:
@@ -74,12 +84,15 @@ class DaskEvaluator(Evaluator):
         if address or scheduler_file:
             self.client = Client(address=address, scheduler_file=scheduler_file)
         else:
-            self._cluster = LocalCluster(
-                n_workers=int(n_workers or os.cpu_count() or 1),
-                threads_per_worker=1,
-                processes=True,
-                dashboard_address=":8787" if dashboard else None,
-            )
+            import dask
+
+            with dask.config.set(_QUIET if not dashboard else {}):
+                self._cluster = LocalCluster(
+                    n_workers=int(n_workers or os.cpu_count() or 1),
+                    threads_per_worker=1,
+                    processes=True,
+                    dashboard_address=":8787" if dashboard else None,
+                )
             self.client = Client(self._cluster)
         self.client.register_worker_callbacks(_worker_setup)
 

@@ -47,8 +47,10 @@ def test_outer_loop_end_to_end(tmp_path, algo, domain, budget):
     assert (result.output_dir / "surrogate" / "dataset.npz").exists()
 
 
-def test_same_seed_same_archive_on_cpu(tmp_path):
-    args = ["algo=dsas", "domain=teleop", "budget=50", "seed=7"]
+@pytest.mark.parametrize("dtype", ["float32", "bfloat16"])
+def test_same_seed_same_archive_on_cpu(tmp_path, dtype):
+    """Same seed, same archive, for both inference precisions (README, inference precision)."""
+    args = ["algo=dsas", "domain=teleop", "budget=50", "seed=7", f"surrogate.inference.dtype={dtype}"]
     a, _ = _run(tmp_path, args, "a")
     b, _ = _run(tmp_path, args, "b")
 

@@ -54,6 +54,12 @@ def _cached_domains() -> int:
     return len(worker._DOMAINS)
 
 
+def _profiler_enabled() -> bool:
+    import dask
+
+    return bool(dask.config.get("distributed.worker.profile.enabled"))
+
+
 def test_dask_matches_local_and_survives_faults(tmp_path):
     """eval=dask (2-worker LocalCluster) gives the same final archive as eval=local."""
     common = ["algo=cma_mae", "domain=teleop", "budget=60", "seed=4", "progress=false",
@@ -74,6 +80,8 @@ def test_dask_matches_local_and_survives_faults(tmp_path):
         assert ev.warm_up(sols[:1], np.arange(1)) == 2
         cached = ev.client.run(_cached_domains)
         assert sorted(cached.values()) == [1, 1]
+        # no dashboard: the workers' statistical profiler is off (it costs evaluation time)
+        assert set(ev.client.run(_profiler_enabled).values()) == {False}
 
         def patch_hang():
             from sasgen.domains.teleop import TeleopDomain
