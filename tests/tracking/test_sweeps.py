@@ -13,11 +13,16 @@ import pytest
 ROOT = Path(__file__).resolve().parents[2]
 
 
-def test_multirun_creates_parent_with_two_children(tmp_path):
+@pytest.mark.parametrize("launcher", [
+    ["hydra/launcher=local_parallel"],
+    # submitit's local executor: the same pickled-job path as the SLURM preset, minus sbatch
+    ["hydra/launcher=submitit_local", "hydra.launcher.timeout_min=10"],
+], ids=["joblib", "submitit"])
+def test_multirun_creates_parent_with_two_children(tmp_path, launcher):
     from mlflow.tracking import MlflowClient
 
     uri = f"sqlite:///{tmp_path}/mlflow.db"
-    cmd = [sys.executable, "-m", "sasgen", "-m", "hydra/launcher=local_parallel",
+    cmd = [sys.executable, "-m", "sasgen", "-m", *launcher,
            "algo=random", "domain=teleop", "seed=1,2", "budget=30", "progress=false",
            f"tracking.uri={uri}", "tracking.experiment=sweep-test",
            f"hydra.sweep.dir={tmp_path / 'multi'}"]
@@ -34,6 +39,19 @@ def test_multirun_creates_parent_with_two_children(tmp_path):
     assert all(r.info.status == "FINISHED" for r in children)
     assert all("seed=" in r.data.tags["hydra_overrides"] for r in children)
     assert (tmp_path / "multi" / "mlflow_parent_run_id").read_text().strip() == parents[0].info.run_id
+
+
+def test_slurm_preset_composes_to_the_submitit_slurm_launcher():
+    from hydra import compose, initialize_config_dir
+    from support import CONF_DIR
+
+    with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
+        cfg = compose(config_name="config", overrides=["hydra/launcher=slurm_cpu"],
+                      return_hydra_config=True)
+    launcher = cfg.hydra.launcher
+    assert launcher._target_ == "hydra_plugins.hydra_submitit_launcher.submitit_launcher.SlurmLauncher"
+    assert (launcher.cpus_per_task, launcher.tasks_per_node, launcher.nodes) == (16, 1, 1)
+    assert launcher.timeout_min == 1440 and launcher.mem_gb == 32
 
 
 def _writer(uri: str, k: int) -> None:
