@@ -220,6 +220,32 @@ def _check_archive(key: str, arch: Any, *, soft: bool) -> None:
                  "must be set for a CMA-MAE archive")
 
 
+def _check_surrogate(sur: Any) -> None:
+    """The surrogate block (``conf/surrogate/*.yaml``), so bad values fail before any work."""
+    _require(sur.get("model") in ("occupancy", "mlp"), "surrogate.model",
+             f"must be one of ['occupancy', 'mlp'], got {sur.get('model')!r}")
+    train, inf = sur.get("training") or {}, sur.get("inference") or {}
+    if train:
+        _require(train.get("optimizer") in ("adamw", "adam"), "surrogate.training.optimizer",
+                 f"must be one of ['adamw', 'adam'], got {train.get('optimizer')!r}")
+        for key in ("epochs", "occ_epochs", "pred_epochs"):
+            v = train.get(key)
+            _require(v is None or int(v) >= 0, f"surrogate.training.{key}", f"must be >= 0, got {v}")
+        for key in ("lr", "occ_lr", "pred_lr"):
+            v = train.get(key)
+            _require(v is None or float(v) > 0, f"surrogate.training.{key}", f"must be > 0, got {v}")
+        _require(int(train.get("batch_size", 64)) >= 2, "surrogate.training.batch_size",
+                 f"must be >= 2 (BatchNorm needs 2 rows), got {train.get('batch_size')}")
+    if inf:
+        dtypes = ["auto", "bfloat16", "float32", "float64"]
+        _require(inf.get("dtype") in dtypes, "surrogate.inference.dtype",
+                 f"must be one of {dtypes}, got {inf.get('dtype')!r}")
+        _require(inf.get("jacobian_dtype") in ("float32", "float64"),
+                 "surrogate.inference.jacobian_dtype",
+                 f"must be one of ['float32', 'float64'], got {inf.get('jacobian_dtype')!r}")
+        _require(int(inf.get("max_batch", 1)) > 0, "surrogate.inference.max_batch", "must be > 0")
+
+
 def validate(cfg: Any) -> None:
     """Checks every value before any work starts (issue: bad input fails fast, key named).
 
@@ -277,6 +303,8 @@ def validate(cfg: Any) -> None:
         _require(a.initial_sols > 0, "algo.initial_sols", f"must be > 0, got {a.initial_sols}")
         _require(cfg.surrogate is not None and "name" in cfg.surrogate, "surrogate",
                  "the surrogate algorithms need a surrogate config (surrogate=occupancy|mlp)")
+    if cfg.surrogate is not None:
+        _check_surrogate(cfg.surrogate)
     e = cfg.eval
     _require(e.kind in ("local", "dask"), "eval.kind",
              f"must be one of ['local', 'dask'], got {e.kind!r}")

@@ -81,6 +81,11 @@ def test_unknown_group_option_fails():
         ("eval.kind=ray", "eval.kind"),
         ("algo.selection_rule=best", "algo.selection_rule"),
         ("domain.x0=[0.6]", "domain.x0"),
+        ("surrogate.inference.dtype=bf16", "surrogate.inference.dtype"),
+        ("surrogate.inference.jacobian_dtype=bfloat16", "surrogate.inference.jacobian_dtype"),
+        ("surrogate.training.optimizer=sgd", "surrogate.training.optimizer"),
+        ("surrogate.training.batch_size=1", "surrogate.training.batch_size"),
+        ("surrogate.training.lr=0", "surrogate.training.lr"),
     ],
 )
 def test_validation_names_the_key(override, key):
