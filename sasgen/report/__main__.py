@@ -7,7 +7,7 @@ experiment has no finished runs.
 
 from __future__ import annotations
 
-from sasgen.report.config import ReportConfig, run_command
+from sasgen.report.config import ReportConfig, print_written, run_command
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -25,10 +25,7 @@ def main(argv: list[str] | None = None) -> int:
     cfg, outcome = ran
     print(f"report of {cfg.experiment}: {sum(len(g.runs) for g in outcome.groups)} runs, "
           f"{len(outcome.groups)} groups -> {outcome.out}")
-    for f in outcome.files:
-        print(f"  wrote {f}")
-    if outcome.run_id:
-        print(f"  logged as run {outcome.run_id} (artifacts report/)")
+    print_written(outcome.files, outcome.run_id)
     return 0
 
 

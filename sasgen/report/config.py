@@ -235,6 +235,14 @@ def experiments_of(cfg: Any) -> list[str]:
     return [e.strip() for e in str(cfg.experiment).split(",") if e.strip()]
 
 
+def print_written(files: Any, run_id: str | None) -> None:
+    """The report commands' shared tail: the files written and the run they were logged to."""
+    for f in files:
+        print(f"  wrote {f}")
+    if run_id:
+        print(f"  logged as run {run_id} (artifacts report/)")
+
+
 def run_command(
     argv: list[str] | None,
     *,

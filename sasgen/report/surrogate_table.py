@@ -22,7 +22,12 @@ from pathlib import Path
 import pandas as pd
 from omegaconf import DictConfig, OmegaConf
 
-from sasgen.report.config import SurrogateTableConfig, experiments_of, run_command
+from sasgen.report.config import (
+    SurrogateTableConfig,
+    experiments_of,
+    print_written,
+    run_command,
+)
 from sasgen.report.domain_info import DomainInfo, domain_info
 from sasgen.report.publish import log_report_run
 from sasgen.report.runs import (
@@ -229,10 +234,7 @@ def main(argv: list[str] | None = None) -> int:
         return ran
     cfg, outcome = ran
     print(f"surrogate table of {cfg.experiment}: {len(outcome.pairs)} pairs -> {outcome.out}")
-    for f in outcome.files:
-        print(f"  wrote {f}")
-    if outcome.run_id:
-        print(f"  logged as run {outcome.run_id} (artifacts report/)")
+    print_written(outcome.files, outcome.run_id)
     return 0
 
 
