@@ -74,17 +74,6 @@ def _synthetic_state(domain, search):
     return search.model.state_dict()
 
 
-def _blocks(domain, measures: np.ndarray) -> np.ndarray:
-    """Downsample-block coordinates ``(n, dims)`` of surrogate-archive measures."""
-    spec = domain.search_archive
-    dims = np.asarray(spec.dims)
-    lo = np.array([r[0] for r in spec.ranges])
-    hi = np.array([r[1] for r in spec.ranges])
-    cells = np.clip(((measures - lo) / (hi - lo) * dims).astype(int), 0, dims - 1)
-    scales = np.maximum(dims // np.asarray(domain.downsample_dims), 1)
-    return cells // scales
-
-
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -103,6 +92,7 @@ def main() -> None:
 
     from sasgen.algorithms.surrogate_assisted import SurrogateAssistedSearch
     from sasgen.domains import build_domain
+    from sasgen.qd.downsample import block_index
     from sasgen.qd.fast import single_blas_thread
     from sasgen.surrogates import SurrogateDataset, SurrogateScorer
 
@@ -176,28 +166,29 @@ def main() -> None:
         print("bfloat16 fidelity: pass --model <run>/surrogate/model.pt for figures on a trained "
               "surrogate (on the synthetic one they mean little)")
     if "float32" in dtypes and "bfloat16" in dtypes and args.model:
-        search32, scorer32, sched32 = variants[("sas", "float32", True)]
+        search32, scorer32, _ = variants[("sas", "float32", True)]
         _, scorer16, _ = variants[("sas", "bfloat16", True)]
-        domain = search32.domain
-        sols = search32.surrogate_archive.data("solution")
+        domain, arch = search32.domain, search32.surrogate_archive
+        sols = arch.data("solution")
         s32, s16 = scorer32.score(sols), scorer16.score(sols)
-        arch = search32.surrogate_archive
-        same_cell = np.mean(arch.index_of(s32.measures) == arch.index_of(s16.measures))
-        b32, b16 = _blocks(domain, s32.measures), _blocks(domain, s16.measures)
-        same_block = np.mean((b32 == b16).all(axis=1))
+        c32, c16 = arch.index_of(s32.measures), arch.index_of(s16.measures)
+        b32 = block_index(arch, c32, domain.downsample_dims)
+        b16 = block_index(arch, c16, domain.downsample_dims)
         print(f"bfloat16 fidelity on the {len(sols)} elites of the float32 SAS inner loop: "
-              f"same cell {same_cell:.0%}, same downsample block {same_block:.0%}, "
-              f"blocks covered {len({tuple(b) for b in b16})} (float32: "
-              f"{len({tuple(b) for b in b32})}), max |d objective| "
+              f"same cell {np.mean(c32 == c16):.0%}, same downsample block "
+              f"{np.mean(b32 == b16):.0%}, blocks covered {len(np.unique(b16))} (float32: "
+              f"{len(np.unique(b32))}), max |d objective| "
               f"{np.abs(s32.objective - s16.objective).max():.4f}")
-        data = Path(args.model).with_name("dataset.npz") if args.model else None
-        if data is not None and data.exists():
+        data = Path(args.model).with_name("dataset.npz")
+        if data.exists():
             ds = SurrogateDataset.load(data)
             pred = search32.model.predict(ds.inputs)
             extra = np.zeros((len(ds), domain.search_archive.measure_dim - 2))
             truth = np.concatenate([ds.targets[:, 1:3], extra], axis=1)
             guess = np.concatenate([pred[:, 1:3], extra], axis=1)
-            agree = np.mean((_blocks(domain, truth) == _blocks(domain, guess)).all(axis=1))
+            blocks = [block_index(arch, arch.index_of(m), domain.downsample_dims)
+                      for m in (truth, guess)]
+            agree = np.mean(blocks[0] == blocks[1])
             print(f"for scale: float32 surrogate vs the TRUE measures of its own dataset "
                   f"({len(ds)} scenarios, in-sample): same downsample block {agree:.0%}")
 

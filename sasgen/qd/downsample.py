@@ -10,7 +10,25 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["downsample_elites"]
+__all__ = ["block_index", "downsample_elites"]
+
+
+def block_index(archive, index: np.ndarray, downsample_dims) -> np.ndarray:
+    """Int index of the downsample block of each archive cell ``index`` (row-major).
+
+    Args:
+        archive: A pyribs GridArchive (the surrogate archive).
+        index: Int cell indices of the archive, e.g. ``archive.index_of(measures)``.
+        downsample_dims: Downsample grid dims, one per archive dim.
+    """
+    dims = np.asarray(archive.dims)
+    ddims = np.asarray(downsample_dims)
+    if ddims.shape != dims.shape:
+        raise ValueError(f"downsample_dims {ddims.tolist()} must have one entry per archive dim {dims.tolist()}")
+    scales = np.maximum(dims // ddims, 1)
+    grid = np.asarray(archive.int_to_grid_index(np.asarray(index))).reshape(-1, len(dims))
+    block_grid = np.minimum(grid // scales, ddims - 1)
+    return np.ravel_multi_index(tuple(block_grid.T), tuple(ddims))
 
 
 def downsample_elites(
@@ -28,19 +46,12 @@ def downsample_elites(
         Dict with ``solution`` (k, d), ``objective`` (k,), ``measures`` (k, m) and ``block``
         (k,) = the int index of the downsample block of each pick, sorted by block.
     """
-    dims = np.asarray(archive.dims)
-    ddims = np.asarray(downsample_dims)
-    if ddims.shape != dims.shape:
-        raise ValueError(f"downsample_dims {list(ddims)} must have one entry per archive dim {list(dims)}")
-    scales = np.maximum(dims // ddims, 1)
     data = archive.data(["solution", "objective", "measures", "index"])
-    if len(data["index"]) == 0:
+    block = block_index(archive, data["index"], downsample_dims)
+    if len(block) == 0:
         empty = np.empty(0)
         return {"solution": np.empty((0, archive.solution_dim)), "objective": empty,
-                "measures": np.empty((0, len(dims))), "block": empty.astype(int)}
-    grid = np.asarray(archive.int_to_grid_index(data["index"]))
-    block_grid = np.minimum(grid // scales, ddims - 1)
-    block = np.ravel_multi_index(tuple(block_grid.T), tuple(ddims))
+                "measures": np.empty((0, len(archive.dims))), "block": empty.astype(int)}
     order = np.lexsort((data["index"], block))  # by block, ties by cell index: deterministic
     block_sorted = block[order]
     starts = np.flatnonzero(np.r_[True, block_sorted[1:] != block_sorted[:-1]])
