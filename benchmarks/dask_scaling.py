@@ -4,9 +4,9 @@
 
 Prints scenarios/s for the serial evaluator and for Dask, and their ratio. The same random
 scenarios (and seeds) are used for both, and the results are checked to be identical. Every
-Dask worker is warmed up (domain built) before timing, serial and Dask rounds alternate, and
-the CPU steal of each round (time the hypervisor gave other guests, from ``/proc/stat``) is
-printed: on a shared VM it is what limits the speed-up.
+Dask worker is warmed up (domain built) before timing and serial and Dask rounds alternate. The
+control, plain processes on static slices of the same scenarios, shows what the cores give this
+workload with no scheduler at all.
 """
 
 from __future__ import annotations
@@ -57,24 +57,6 @@ def process_pool_time(domain_cfg: dict, sols: np.ndarray, seeds: np.ndarray, wor
         return time.perf_counter() - t0
 
 
-def _cpu_times() -> list[int] | None:
-    """Aggregate ``/proc/stat`` CPU counters (Linux), or None."""
-    try:
-        with open("/proc/stat") as f:
-            return [int(v) for v in f.readline().split()[1:]]
-    except OSError:
-        return None
-
-
-def steal_share(before: list[int] | None, after: list[int] | None) -> float:
-    """Share of CPU time the hypervisor gave to other guests (``steal``) between two reads."""
-    if before is None or after is None or len(before) < 8:
-        return float("nan")
-    delta = [b - a for a, b in zip(before, after)]
-    total = sum(delta[:8])
-    return delta[7] / total if total else float("nan")
-
-
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--n", type=int, default=400)
@@ -97,24 +79,22 @@ def main() -> None:
 
     serial = SerialEvaluator(domain_cfg=cfg, timeout_s=0)
     serial.evaluate(sols[:4], seeds[:4])  # warm-up: build the domain in this process
-    t_serial, t_dask, t_pool, steal_s, steal_d = [], [], [], [], []
+    t_serial, t_dask, t_pool = [], [], []
     plain_cfg = domain_cfg_dict(cfg)
     same = True
     # Serial and Dask rounds alternate, so that a slow phase of a shared host hits both sides
     # alike. The cluster only lives during its own rounds: its scheduler and client threads
     # share this process's GIL and would slow the serial rounds down.
     for _ in range(args.rounds):
-        c0, t0 = _cpu_times(), time.perf_counter()
+        t0 = time.perf_counter()
         ref = serial.evaluate(sols, seeds)
         t_serial.append(time.perf_counter() - t0)
-        steal_s.append(steal_share(c0, _cpu_times()))
         with DaskEvaluator(domain_cfg=cfg, n_workers=args.workers, chunk_size=args.chunk,
                            timeout_s=0) as ev:
             ev.warm_up(sols[:4], seeds[:4])  # every worker builds its domain before timing
-            c0, t0 = _cpu_times(), time.perf_counter()
+            t0 = time.perf_counter()
             out = ev.evaluate(sols, seeds)
             t_dask.append(time.perf_counter() - t0)
-            steal_d.append(steal_share(c0, _cpu_times()))
         same &= all(a.objective == b.objective and np.array_equal(a.measures, b.measures)
                     for a, b in zip(ref, out))
         t_pool.append(process_pool_time(plain_cfg, sols, seeds, args.workers))
@@ -129,9 +109,6 @@ def main() -> None:
     print(f"speed-up dask/serial: {best:.2f}x best/best, per round "
           + ", ".join(f"{r:.2f}x" for r in ratios)
           + f" (per worker: {best / args.workers:.2f})   identical results: {same}")
-    print("CPU steal by other guests: serial rounds "
-          + ", ".join(f"{100 * v:.0f}%" for v in steal_s) + "; Dask rounds "
-          + ", ".join(f"{100 * v:.0f}%" for v in steal_d))
     pool_best = min(t_serial) / min(t_pool)
     print(f"control: {args.workers} plain processes on static slices (no scheduler) give "
           f"{pool_best:.2f}x best/best, per round "
