@@ -220,14 +220,24 @@ def _check_archive(key: str, arch: Any, *, soft: bool) -> None:
                  "must be set for a CMA-MAE archive")
 
 
+SURROGATE_MODELS = ("occupancy", "mlp")
+SURROGATE_OPTIMIZERS = ("adamw", "adam")
+INFERENCE_DTYPES = ("auto", "bfloat16", "float32", "float64")
+JACOBIAN_DTYPES = ("float32", "float64")
+"""Allowed surrogate values; :class:`sasgen.surrogates.SurrogateModel` checks the same sets."""
+
+
+def _one_of(block: Any, key: str, prefix: str, allowed: tuple[str, ...]) -> None:
+    value = block.get(key)
+    _require(value in allowed, f"{prefix}.{key}", f"must be one of {list(allowed)}, got {value!r}")
+
+
 def _check_surrogate(sur: Any) -> None:
     """The surrogate block (``conf/surrogate/*.yaml``), so bad values fail before any work."""
-    _require(sur.get("model") in ("occupancy", "mlp"), "surrogate.model",
-             f"must be one of ['occupancy', 'mlp'], got {sur.get('model')!r}")
+    _one_of(sur, "model", "surrogate", SURROGATE_MODELS)
     train, inf = sur.get("training") or {}, sur.get("inference") or {}
     if train:
-        _require(train.get("optimizer") in ("adamw", "adam"), "surrogate.training.optimizer",
-                 f"must be one of ['adamw', 'adam'], got {train.get('optimizer')!r}")
+        _one_of(train, "optimizer", "surrogate.training", SURROGATE_OPTIMIZERS)
         for key in ("epochs", "occ_epochs", "pred_epochs"):
             v = train.get(key)
             _require(v is None or int(v) >= 0, f"surrogate.training.{key}", f"must be >= 0, got {v}")
@@ -237,12 +247,8 @@ def _check_surrogate(sur: Any) -> None:
         _require(int(train.get("batch_size", 64)) >= 2, "surrogate.training.batch_size",
                  f"must be >= 2 (BatchNorm needs 2 rows), got {train.get('batch_size')}")
     if inf:
-        dtypes = ["auto", "bfloat16", "float32", "float64"]
-        _require(inf.get("dtype") in dtypes, "surrogate.inference.dtype",
-                 f"must be one of {dtypes}, got {inf.get('dtype')!r}")
-        _require(inf.get("jacobian_dtype") in ("float32", "float64"),
-                 "surrogate.inference.jacobian_dtype",
-                 f"must be one of ['float32', 'float64'], got {inf.get('jacobian_dtype')!r}")
+        _one_of(inf, "dtype", "surrogate.inference", INFERENCE_DTYPES)
+        _one_of(inf, "jacobian_dtype", "surrogate.inference", JACOBIAN_DTYPES)
         _require(int(inf.get("max_batch", 1)) > 0, "surrogate.inference.max_batch", "must be > 0")
 
 

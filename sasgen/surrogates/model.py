@@ -25,6 +25,12 @@ import numpy as np
 import torch
 from torch import nn
 
+from sasgen.config import (
+    INFERENCE_DTYPES,
+    JACOBIAN_DTYPES,
+    SURROGATE_MODELS,
+    SURROGATE_OPTIMIZERS,
+)
 from sasgen.surrogates.dataset import SurrogateDataset
 from sasgen.surrogates.networks import (
     NUM_OUTPUTS,
@@ -144,8 +150,8 @@ def _conv_dtype(name: str, device: torch.device) -> torch.dtype:
             return torch.bfloat16 if torch.ops.mkldnn._is_mkldnn_bf16_supported() else torch.float32
         except Exception:  # noqa: BLE001
             return torch.float32
-    if name not in _DTYPES:
-        raise ValueError(f"inference dtype must be auto|bfloat16|float32|float64, got {name!r}")
+    if name not in INFERENCE_DTYPES:
+        raise ValueError(f"inference dtype must be one of {list(INFERENCE_DTYPES)}, got {name!r}")
     return _DTYPES[name]
 
 
@@ -174,8 +180,9 @@ class SurrogateModel:
     ):
         self.cfg = merge_config(cfg)
         self.kind = str(self.cfg["model"])
-        if self.kind not in ("occupancy", "mlp"):
-            raise ValueError(f"surrogate model must be 'occupancy' or 'mlp', got {self.kind!r}")
+        if self.kind not in SURROGATE_MODELS:
+            raise ValueError(f"surrogate model must be one of {list(SURROGATE_MODELS)}, "
+                             f"got {self.kind!r}")
         self.solution_dim = int(solution_dim)
         self.occupancy_channels = int(occupancy_channels)
         if self.kind == "occupancy" and self.occupancy_channels < 1:
@@ -197,9 +204,10 @@ class SurrogateModel:
         if inf["num_threads"]:
             torch.set_num_threads(int(inf["num_threads"]))
         self.conv_dtype = _conv_dtype(str(inf["dtype"]), self.device)
+        if str(inf["jacobian_dtype"]) not in JACOBIAN_DTYPES:
+            raise ValueError(f"jacobian_dtype must be one of {list(JACOBIAN_DTYPES)}, "
+                             f"got {inf['jacobian_dtype']!r}")
         self.jacobian_dtype = _DTYPES[str(inf["jacobian_dtype"])]
-        if self.jacobian_dtype == torch.bfloat16:
-            raise ValueError("jacobian_dtype must be float32 or float64")
         self.generator = torch.Generator(device="cpu")
         self.generator.manual_seed(self.seed)
         self.rounds = 0  # completed train() calls
@@ -249,7 +257,7 @@ class SurrogateModel:
             )
         if name == "adam":
             return torch.optim.Adam(net.parameters(), lr=lr, betas=betas)
-        raise ValueError(f"optimizer must be 'adamw' or 'adam', got {name!r}")
+        raise ValueError(f"optimizer must be one of {list(SURROGATE_OPTIMIZERS)}, got {name!r}")
 
     def _nets(self) -> list[nn.Module]:
         return [n for n in (self.occ_net, self.pred_net) if n is not None]
