@@ -22,9 +22,11 @@ def main(cfg: DictConfig) -> float:
 
     hc = HydraConfig.get()
     overrides = " ".join(hc.overrides.task)
+    multirun = hc.mode is not None and hc.mode.name == "MULTIRUN"
     result = run(cfg, output_dir=hc.runtime.output_dir,
-                 tags={"hydra_overrides": overrides, "hydra_job": str(hc.job.num)
-                       if hc.mode is not None and hc.mode.name == "MULTIRUN" else "single"})
+                 tags={"hydra_overrides": overrides,
+                       "hydra_job": str(hc.job.num) if multirun else "single"},
+                 launcher=hc.launcher if multirun else None)
     return float(result.metrics.get("archive/qd_score", 0.0))
 
 

@@ -33,6 +33,19 @@ class TeleopMethod(str, enum.Enum):
     blend = "blend"  # policy blending, App. G.1
 
 
+class UserCommand(str, enum.Enum):
+    """Order of the simulated user's command clip and z drop (README, "Deviations").
+
+    ``v = 10·(target − p)`` is capped at norm 0.25 either over all three axes before the
+    joystick mapping drops z (``clip_3d``: a vertical offset slows the planar motion; the order
+    that reproduces the paper's teleoperation results), or after ``v_z := 0`` (``drop_z_first``:
+    the released reference code's ``UserBot.get_usr_cmd``).
+    """
+
+    clip_3d = "clip_3d"
+    drop_z_first = "drop_z_first"
+
+
 class CollabMeasures(str, enum.Enum):
     dist_gp = "dist_gp"  # Collaboration I: min goal distance x max wrong-goal probability
     path_overlap = "path_overlap"  # Collaboration II: robot path length x total wait time
@@ -68,8 +81,12 @@ class TeleopConfig:
 
     method: TeleopMethod = TeleopMethod.shared_autonomy
     max_time: float = 10.0  # 20 s for policy blending
-    waypoint_start: List[float] = dataclasses.field(default_factory=lambda: [0.41, 0.05])
+    # (x, y, z) of the first user waypoint W_0: the paper's main runs start at (0.41, 0.05) with
+    # z = 0.795 (`start_end_effector_pos` of the main config); the z only matters for clip_3d.
+    waypoint_start: List[float] = dataclasses.field(default_factory=lambda: [0.41, 0.05, 0.795])
     num_waypoints: int = 5
+    # clip_3d: paper's published teleop results; drop_z_first: released code (teleop_blend).
+    user_command: UserCommand = UserCommand.clip_3d
 
 
 @dataclasses.dataclass
@@ -98,6 +115,9 @@ class CollabConfig:
     # Human-search penalty added to the MIQP cost: "reference" = (dst² + dv²)² as in
     # noisy_human_repair (double square, `domains.md` §6 item 15); "single" = dst² + dv².
     human_penalty: str = "reference"
+    # The human's UserBot command order. Its target is the next MDP cell at the hand's own
+    # height (z = 0.96), so both orders give the same command; the released one is kept.
+    user_command: UserCommand = UserCommand.drop_z_first
     repair: RepairConfig = dataclasses.field(default_factory=RepairConfig)
 
 
@@ -141,9 +161,10 @@ class AlgoConfig:
     inner_itrs: int = 10_000
     initial_sols: int = 100
     downsample: bool = True
-    # CMA-MAEGA zero-parent quirk (`search.md` §4): "skip" keeps the solution point when no
-    # candidate entered the archive (default, a fix); "keep" jumps to the origin as pyribs does.
-    zero_parent: str = "skip"
+    # CMA-MAEGA zero-parent quirk (paper App. A; README, "Deviations"): "keep" (default) jumps
+    # to the origin as pyribs and the paper's runs do when no candidate entered the archive;
+    # "skip" keeps the solution point there (a fix, named in the README's deviations).
+    zero_parent: str = "keep"
 
 
 @dataclasses.dataclass
@@ -185,6 +206,9 @@ class Config:
     progress: bool = True
     resume: str | None = None
     checkpoint: bool = True
+    # torch / BLAS / OpenMP threads of this job; null = the CPUs the job has (affinity, cgroup,
+    # SLURM, or the sweep launcher's share: sasgen/threads.py, README "Threads").
+    threads: int | None = None
 
 
 def register_configs() -> None:
@@ -244,6 +268,8 @@ def _check_surrogate(sur: Any) -> None:
         for key in ("lr", "occ_lr", "pred_lr"):
             v = train.get(key)
             _require(v is None or float(v) > 0, f"surrogate.training.{key}", f"must be > 0, got {v}")
+        _require(int(train.get("min_steps") or 0) >= 0, "surrogate.training.min_steps",
+                 f"must be >= 0, got {train.get('min_steps')}")
         _require(int(train.get("batch_size", 64)) >= 2, "surrogate.training.batch_size",
                  f"must be >= 2 (BatchNorm needs 2 rows), got {train.get('batch_size')}")
     if inf:
@@ -259,6 +285,9 @@ def validate(cfg: Any) -> None:
         ConfigError: naming the offending key and the allowed values.
     """
     _require(int(cfg.budget) > 0, "budget", f"must be > 0, got {cfg.budget}")
+    threads = cfg.get("threads")
+    _require(threads is None or int(threads) >= 1, "threads",
+             f"must be >= 1 or null (the CPUs the job has), got {threads}")
     _require(str(cfg.device) in ("auto", "cpu", "cuda"), "device",
              f"must be one of ['auto', 'cpu', 'cuda'], got {cfg.device!r}")
     if str(cfg.device) == "cuda":
@@ -290,6 +319,8 @@ def validate(cfg: Any) -> None:
     if d.kind == DomainKind.teleop:
         _require(d.teleop is not None, "domain.teleop", "a teleop domain needs its teleop section")
         _require(d.teleop.max_time > 0, "domain.teleop.max_time", "must be > 0")
+        _require(len(d.teleop.waypoint_start) == 3, "domain.teleop.waypoint_start",
+                 f"must be [x, y, z], got {list(d.teleop.waypoint_start)}")
     else:
         _require(d.collab is not None, "domain.collab", "a collab domain needs its collab section")
         _require(d.collab.max_time > 0, "domain.collab.max_time", "must be > 0")

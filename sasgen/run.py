@@ -12,6 +12,7 @@ import logging
 import os
 import time
 from pathlib import Path
+from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
 
@@ -20,6 +21,7 @@ from sasgen.checkpoint import config_fingerprint, load_checkpoint, save_checkpoi
 from sasgen.config import AlgoKind, validate
 from sasgen.domains import Domain, build_domain
 from sasgen.eval import build_evaluator
+from sasgen.threads import apply_threads, job_threads
 from sasgen.tracking import JsonlSink, Progress, Sink, Tracker
 from sasgen.tracking.base import flatten
 
@@ -127,6 +129,7 @@ def run(
     output_dir: str | os.PathLike,
     extra_sinks: list[Sink] | None = None,
     tags: dict[str, str] | None = None,
+    launcher: Any = None,
 ) -> RunResult:
     """Runs (or resumes) one experiment.
 
@@ -135,8 +138,12 @@ def run(
         output_dir: Where this run writes everything (Hydra's runtime output dir).
         extra_sinks: Additional tracker sinks (tests use :class:`MemorySink`).
         tags: Extra run tags (``python -m sasgen`` adds the Hydra overrides).
+        launcher: The Hydra launcher config of a multirun job; sizes the job's thread pools
+            (:mod:`sasgen.threads`).
     """
     validate(cfg)
+    threads, threads_source = job_threads(cfg.get("threads"), launcher=launcher)
+    apply_threads(threads)
     fingerprint = config_fingerprint(cfg)
     output_dir = Path(output_dir)
     run_id = None
@@ -156,11 +163,14 @@ def run(
     if run_id is None:
         params = flatten(OmegaConf.to_container(cfg, resolve=True, enum_to_str=True))
         tracker.log_params(params)
-        tracker.set_tags({"output_dir": str(output_dir), "status": "running", **(tags or {})})
+        tracker.set_tags({"output_dir": str(output_dir), "status": "running",
+                          "threads": str(threads), "threads_source": threads_source,
+                          **(tags or {})})
         if not algo.itr:
             tracker.log_metrics(algo.metrics(), step=0)
     else:
-        tracker.set_tags({"resumed_at_itr": algo.itr, "status": "running"})
+        tracker.set_tags({"resumed_at_itr": algo.itr, "status": "running",
+                          "threads": str(threads), "threads_source": threads_source})
     run_id = tracker.run_id
 
     progress = Progress(total=algo.budget, enabled=bool(cfg.progress), initial=algo.evals,

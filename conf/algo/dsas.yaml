@@ -15,6 +15,7 @@ normalize_grad: true
 inner_itrs: 10000
 initial_sols: 100
 downsample: true
-# search.md §4 quirk: with 'filter' selection and lr 1 an iteration without any new elite
-# sends the solution point to the origin. skip (default): stay put; keep: pyribs behaviour.
-zero_parent: skip
+# Zero-parent quirk: with 'filter' selection and lr 1 an iteration without any new elite sends
+# the solution point to the origin. keep (default): pyribs' and the paper's behaviour;
+# skip: stay put (a fix; README, "Deviations").
+zero_parent: keep

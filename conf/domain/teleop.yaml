@@ -28,5 +28,8 @@ occupancy_channels: 1
 teleop:
   method: shared_autonomy
   max_time: 10.0
-  waypoint_start: [0.41, 0.05]
+  waypoint_start: [0.41, 0.05, 0.795]   # W_0 (x, y, z); the z counts only for clip_3d
   num_waypoints: 5
+  # clip_3d: the command is capped at norm 0.25 in 3-D before z is dropped (reproduces the
+  # paper's teleop results); drop_z_first: the released code's order (README, "Deviations").
+  user_command: clip_3d

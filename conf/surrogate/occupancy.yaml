@@ -40,6 +40,9 @@ training:                        # search.md §6.3
   betas: [0.9, 0.999]
   warm_start: true               # weights + optimizer state persist across outer iterations
   max_loss: 1.0e8                # a batch loss above this (or NaN/inf) = divergence -> SurrogateError
+  # CPU-setting levers (README, "CPU preset"); the paper's training has both off.
+  standardize_targets: false     # learn per-output z-scores of [objective/N, m1, m2]
+  min_steps: 0                   # raise the epochs of a retrain to at least this many steps
 
 inference:
   fast: true                     # BatchNorm-folded, sub-pixel FastSurrogateNet (same function, ~1e-5)

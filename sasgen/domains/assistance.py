@@ -49,6 +49,7 @@ __all__ = [
     "select_target",
     "target_action",
     "user_bot",
+    "user_command",
     "user_twist",
     "value_rotation",
     "value_translation",
@@ -473,19 +474,40 @@ class GoalPredictor:
 # ============================================================================== user (§2.7)
 
 
-def user_bot(position: Sequence[float], target: Sequence[float]) -> Vec3:
-    """UserBot joystick command towards ``target`` (`domains.md` §2.7).
+def user_bot(position: Sequence[float], target: Sequence[float], *, clip_3d: bool = False) -> Vec3:
+    """UserBot joystick command towards ``target`` (paper App. D.1; `domains.md` §2.7).
 
-    ``v = 10·(target − p)``, ``v_z := 0``, capped at norm 0.25 (joystick units).
+    ``v = 10·(target − p)``, capped at norm 0.25 (joystick units), with ``v_z = 0`` in the result.
+    The released reference code drops z first and caps the planar norm (``clip_3d=False``, the
+    default; the target's z is ignored). With ``clip_3d=True`` the cap applies to the 3-D ``v``
+    (``target`` then needs its z), so a vertical offset slows the planar motion; that order
+    reproduces the paper's published teleoperation results (README, "Deviations").
+    """
+    return user_command(position, target, clip_3d=clip_3d)[0]
+
+
+def user_command(
+    position: Sequence[float], target: Sequence[float], *, clip_3d: bool
+) -> tuple[Vec3, float]:
+    """:func:`user_bot` and the norm of the capped command that the waypoint-advance test reads.
+
+    Returns:
+        ``(v, ‖v‖)``: the command with ``v_z = 0``, and the norm of the capped command in the
+        order's own space (3-D for ``clip_3d``, planar otherwise).
     """
     vx = USER_GAIN * (target[0] - position[0])
     vy = USER_GAIN * (target[1] - position[1])
-    norm = math.sqrt(vx * vx + vy * vy)
+    if clip_3d:
+        vz = USER_GAIN * (target[2] - position[2])
+        norm = math.sqrt(vx * vx + vy * vy + vz * vz)
+    else:
+        norm = math.sqrt(vx * vx + vy * vy)
     if norm > USER_MAX_NORM:
         s = USER_MAX_NORM / norm
         vx *= s
         vy *= s
-    return (vx, vy, 0.0)
+        norm = USER_MAX_NORM
+    return (vx, vy, 0.0), norm
 
 
 def user_twist(command: Sequence[float]) -> Twist:

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from sasgen.config import TeleopConfig, TeleopMethod
+from sasgen.config import TeleopConfig, TeleopMethod, UserCommand
 from sasgen.domains import assistance as A
 from sasgen.domains.base import Domain, ScenarioResult
 from sasgen.domains.occupancy import occupancy_grid
@@ -76,7 +76,8 @@ class TeleopDomain(Domain):
         method: ``shared_autonomy`` (hindsight optimisation) or ``blend`` (App. G.1).
         max_time: Episode cap in seconds (10, or 20 for blending).
         reg_coeff: Weight of the clip cost in the search objective.
-        waypoint_start: ``(x, y)`` of the first user waypoint.
+        waypoint_start: ``(x, y, z)`` of the first user waypoint.
+        user_command: Order of the user command's clip and z drop (:class:`UserCommand`).
         num_waypoints: Interior (disturbed) waypoints.
         arm: The kinematic MICO arm (its PyBullet client is process-local).
     """
@@ -98,8 +99,11 @@ class TeleopDomain(Domain):
         self.measure_names = ("goal_distance", "variation")
         self.method = TeleopMethod(tcfg.method)
         self.max_time = float(tcfg.max_time)
-        start = list(tcfg.waypoint_start)
-        self.waypoint_start = (float(start[0]), float(start[1]))
+        start = [float(v) for v in tcfg.waypoint_start]
+        if len(start) != 3:
+            raise ValueError(f"domain.teleop.waypoint_start must be [x, y, z], got {start}")
+        self.waypoint_start = (start[0], start[1], start[2])
+        self.user_command = UserCommand(tcfg.user_command)
         self.num_waypoints = int(tcfg.num_waypoints)
         if self.num_waypoints != 5:
             raise ValueError("teleop θ holds exactly 5 waypoint disturbances")
@@ -110,13 +114,18 @@ class TeleopDomain(Domain):
     def waypoints(self, clipped: np.ndarray) -> np.ndarray:
         """User waypoints ``(num_waypoints + 2, 3)`` of a clipped θ (`domains.md` §3.2).
 
-        ``W = linspace(s, G, 7)`` from the start ``s`` to goal 0 ``G = (x_0, y_0, 0.96)``;
-        ``W_k.y += d_k`` for the interior points. The z column is irrelevant (the user command
-        has no z); it is interpolated towards the goal height.
+        ``W = linspace(s, G, 7)`` from the start ``s`` (z = 0.795 in the paper's main config)
+        to goal 0 ``G = (x_0, y_0, 0.96)``; ``W_k.y += d_k`` for the interior points. The z
+        column only matters for ``user_command=clip_3d``, where the vertical offset between the
+        end effector and ``W_k`` counts in the command's norm cap.
         """
-        start = np.array([self.waypoint_start[0], self.waypoint_start[1], A.GOAL_Z])
-        goal = np.array([clipped[0], clipped[1], A.GOAL_Z])
-        w = np.linspace(start, goal, self.num_waypoints + 2)
+        sx, sy, sz = self.waypoint_start
+        n = self.num_waypoints + 2
+        # x and y from one linspace over flat-z end points, z on its own: np.linspace takes a
+        # different arithmetic path when any column has zero step, so this keeps the planar
+        # waypoints bit-identical to the released order's (flat-z) computation.
+        w = np.linspace([sx, sy, A.GOAL_Z], [clipped[0], clipped[1], A.GOAL_Z], n)
+        w[:, 2] = np.linspace(sz, A.GOAL_Z, n)
         w[1 : self.num_waypoints + 1, 1] += clipped[4 : 4 + self.num_waypoints]
         return w
 
@@ -195,6 +204,8 @@ class TeleopDomain(Domain):
         quat_thr = A.QUAT_THRESHOLD_TELEOP
         wx = waypoints[:, 0].tolist()
         wy = waypoints[:, 1].tolist()
+        wz = waypoints[:, 2].tolist()
+        clip_3d = self.user_command is UserCommand.clip_3d
         last = len(wx) - 1
         goal0, goal1 = goals
         evaluate = A.evaluate_goal
@@ -224,13 +235,19 @@ class TeleopDomain(Domain):
                 rec["q"].append(arm.q)
             # (3) User command (§3.2). The user's own goal test is the same test on the same
             # pose as step 6, so the episode ends on the tick it succeeds and the "v = 0 after
-            # reaching the goal" branch never acts; it is kept for fidelity.
+            # reaching the goal" branch never acts; it is kept for fidelity. The advance test
+            # reads the norm of the capped command in its order's space: 3-D for clip_3d,
+            # planar for drop_z_first (the released code, kept bit for bit).
             at_user_goal = A.at_goal(p, quat, goal0, quat_thr)
             if human_goal_reached:
                 v = (0.0, 0.0, 0.0)
             else:
-                v = A.user_bot(p, (wx[k], wy[k]))
-                if k < last and (wx[k] < p[0] or math.hypot(v[0], v[1]) < _WAYPOINT_MIN_COMMAND):
+                if clip_3d:
+                    v, v_norm = A.user_command(p, (wx[k], wy[k], wz[k]), clip_3d=True)
+                else:
+                    v = A.user_bot(p, (wx[k], wy[k]))
+                    v_norm = math.hypot(v[0], v[1])
+                if k < last and (wx[k] < p[0] or v_norm < _WAYPOINT_MIN_COMMAND):
                     k += 1  # takes effect next tick
                 if at_user_goal:
                     human_goal_reached = True

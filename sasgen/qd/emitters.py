@@ -61,9 +61,11 @@ class CountingGradientArborescenceEmitter(GradientArborescenceEmitter):
 
     With ``selection_rule="filter"`` and ``lr=1`` an iteration in which none of the candidates
     enters the archive makes the weighted parent mean empty (= 0), so the solution point jumps
-    to the origin (`search.md` §4, QUIRK; present in pyribs 0.12). ``zero_parent="keep"``
-    reproduces that (the paper's behaviour, the default); ``"skip"`` keeps the solution point
-    where it was on such iterations. Either way :attr:`zero_parent_events` counts them.
+    to the origin (present in pyribs 0.12 and in the pyribs the paper's runs used).
+    ``zero_parent="keep"`` reproduces that: the paper's behaviour, the default here and of
+    ``algo.zero_parent``. ``"skip"`` keeps the solution point where it was on such iterations
+    (a fix, named in the README's deviations). Either way :attr:`zero_parent_events` counts
+    them.
     """
 
     def __init__(self, archive, *, zero_parent: str = "keep", **kwargs) -> None:

@@ -80,6 +80,9 @@ DEFAULT_CONFIG: dict[str, Any] = {
         "betas": [0.9, 0.999],
         "warm_start": True,  # keep weights + optimizer state across train() calls
         "max_loss": 1.0e8,  # a batch loss above this (or non-finite) counts as divergence
+        # CPU-setting levers (README, "CPU preset"); both off = the paper's training.
+        "standardize_targets": False,  # train on per-output z-scores of the dataset's targets
+        "min_steps": 0,  # at least this many optimizer steps per network and retrain
     },
     "inference": {
         "fast": True,  # BatchNorm-folded FastSurrogateNet; False = eager nets in eval mode
@@ -211,6 +214,9 @@ class SurrogateModel:
         self.generator = torch.Generator(device="cpu")
         self.generator.manual_seed(self.seed)
         self.rounds = 0  # completed train() calls
+        # Output de-standardization (training.standardize_targets); None = raw targets.
+        self.target_shift: torch.Tensor | None = None
+        self.target_scale: torch.Tensor | None = None
         self._build(self.seed)
         self._fast: FastSurrogateNet | None = None
         self._grad_net: nn.Module | None = None
@@ -312,11 +318,19 @@ class SurrogateModel:
                 otherwise the fast inference path (call inside ``torch.inference_mode``).
         """
         if differentiable:
-            return self.grad_net(x)
-        if self.cfg["inference"]["fast"]:
-            return self.fast_net(x)
-        self._eval()
-        return _EagerWrapper(self.occ_net, self.pred_net)(x.float())
+            y = self.grad_net(x)
+        elif self.cfg["inference"]["fast"]:
+            y = self.fast_net(x)
+        else:
+            self._eval()
+            y = _EagerWrapper(self.occ_net, self.pred_net)(x.float())
+        return self._destandardize(y)
+
+    def _destandardize(self, y: torch.Tensor) -> torch.Tensor:
+        if self.target_scale is None:
+            return y
+        scale = self.target_scale.to(device=y.device, dtype=y.dtype)
+        return y * scale + self.target_shift.to(device=y.device, dtype=y.dtype)
 
     def _predict_chunks(self, fn, solutions: np.ndarray) -> np.ndarray:
         x = np.asarray(solutions, dtype=np.float64)  # the nets cast to their own dtype
@@ -346,7 +360,7 @@ class SurrogateModel:
         """Reference prediction with the eager (unfolded, float32) nets in eval mode."""
         self._eval()
         wrapper = _EagerWrapper(self.occ_net, self.pred_net)
-        return self._predict_chunks(lambda xt: wrapper(xt.float()), solutions)
+        return self._predict_chunks(lambda xt: self._destandardize(wrapper(xt.float())), solutions)
 
     def predict_occupancy(self, solutions: np.ndarray) -> np.ndarray:
         """Predicted occupancy PROBABILITIES ``(B, C, 32, 32)`` (eager nets, eval mode)."""
@@ -417,13 +431,22 @@ class SurrogateModel:
         x = torch.as_tensor(dataset.inputs, device=self.device)
         y = torch.as_tensor(dataset.targets, device=self.device)
         out: dict[str, Any] = {"skipped": False, "n_samples": n}
+        occ_epochs, pred_epochs = self._epochs(n)
+        if self.cfg["training"]["standardize_targets"]:
+            # Per-output z-scores: the measures' variances are orders of magnitude below
+            # objective/N's, so an unweighted MSE on raw targets barely trains them. The
+            # network learns z-scores; forward_tensor maps them back (README, "CPU preset").
+            shift = y.mean(dim=0)
+            scale = y.std(dim=0, unbiased=False).clamp_min(1e-6)
+            self.target_shift, self.target_scale = shift.float(), scale.float()
+            y = (y - shift) / scale
 
         grid_pred = None
         if self.occ_net is not None:
             grids = torch.as_tensor(dataset.grids, device=self.device)
             kl = nn.KLDivLoss(reduction="batchmean")
             self.occ_net.train()
-            for epoch in range(1, self.occ_epochs + 1):
+            for epoch in range(1, occ_epochs + 1):
                 losses = []
                 for idx in self._batches(n):
                     loss = kl(self.occ_net(x[idx]), grids[idx])
@@ -442,7 +465,7 @@ class SurrogateModel:
 
         mse = nn.MSELoss()
         self.pred_net.train()
-        for epoch in range(1, self.pred_epochs + 1):
+        for epoch in range(1, pred_epochs + 1):
             losses = []
             for idx in self._batches(n):
                 if grid_pred is not None:
@@ -467,6 +490,16 @@ class SurrogateModel:
         out["batches_per_epoch"] = len(self._batch_sizes(n))
         out["time_s"] = time.perf_counter() - t0
         return out
+
+    def _epochs(self, n: int) -> tuple[int, int]:
+        """Epochs of the two networks this round: the configured ones, raised to whole epochs
+        that reach ``training.min_steps`` optimizer steps (0 = the configured epochs)."""
+        min_steps = int(self.cfg["training"]["min_steps"])
+        if min_steps <= 0:
+            return self.occ_epochs, self.pred_epochs
+        per_epoch = len(self._batch_sizes(n))
+        need = -(-min_steps // per_epoch)
+        return max(self.occ_epochs, need), max(self.pred_epochs, need)
 
     def _batch_sizes(self, n: int) -> list[int]:
         if n <= self.batch_size:
@@ -505,6 +538,9 @@ class SurrogateModel:
             "pred_opt": self.pred_opt.state_dict(),
             "generator": self.generator.get_state(),
         }
+        if self.target_scale is not None:
+            state["target_shift"] = self.target_shift.detach().cpu().clone()
+            state["target_scale"] = self.target_scale.detach().cpu().clone()
         if self.occ_net is not None:
             state["occ_net"] = self.occ_net.state_dict()
             state["occ_opt"] = self.occ_opt.state_dict()
@@ -526,6 +562,11 @@ class SurrogateModel:
             self.occ_opt.load_state_dict(state["occ_opt"])
         self.generator.set_state(state["generator"].clone().cpu())
         self.rounds = int(state.get("rounds", self.rounds))
+        if state.get("target_scale") is not None:
+            self.target_shift = state["target_shift"].to(self.device).float()
+            self.target_scale = state["target_scale"].to(self.device).float()
+        else:
+            self.target_shift = self.target_scale = None
         self._eval()
         self.rebuild_fast()
 

@@ -216,6 +216,28 @@ def test_user_bot_and_twist():
     assert u[2:] == (0.0, 0.0, 0.0, 0.0)
 
 
+def test_user_command_orders_differ_by_the_vertical_offset():
+    # 10·Δ = (0.1, 0.05, -0.2): the released order drops z first, so the planar command is
+    # below the cap and stays (0.1, 0.05); clip_3d caps the 3-D norm (0.229 < 0.25: no cap yet).
+    p, target = (0.3, 0.0, 0.98), (0.31, 0.005, 0.96)
+    v, n = A.user_command(p, target, clip_3d=False)
+    assert v == pytest.approx((0.1, 0.05, 0.0)) and n == pytest.approx(math.hypot(0.1, 0.05))
+    v, n = A.user_command(p, target, clip_3d=True)
+    assert v == pytest.approx((0.1, 0.05, 0.0)) and n == pytest.approx(math.sqrt(0.0525))
+    # A 16.5 cm drop (the paper's W_0 at z = 0.795 below the EE at 0.96): 10·Δ = (0.2, 0, -1.65).
+    # clip_3d scales the whole vector to 0.25, so only 0.25·0.2/1.662 = 0.030 is left in x;
+    # the released order keeps the full planar 0.2.
+    p, target = (0.3, 0.0, 0.96), (0.32, 0.0, 0.795)
+    v_rel, n_rel = A.user_command(p, target, clip_3d=False)
+    v_3d, n_3d = A.user_command(p, target, clip_3d=True)
+    assert v_rel == pytest.approx((0.2, 0.0, 0.0)) and n_rel == pytest.approx(0.2)
+    assert v_3d[0] == pytest.approx(0.25 * 0.2 / math.hypot(0.2, 1.65)) and v_3d[2] == 0.0
+    assert n_3d == pytest.approx(0.25)  # the advance test reads the capped 3-D norm
+    # user_bot is the command alone, in the released order unless asked.
+    assert A.user_bot(p, target) == v_rel
+    assert A.user_bot(p, target, clip_3d=True) == v_3d
+
+
 # ------------------------------------------------------------------------------ twists, §3.3
 
 

@@ -349,3 +349,21 @@ def test_collision_schedules_agree(collab1_domain) -> None:
         assert a.objective == b.objective
         np.testing.assert_array_equal(a.trajectories["robot_q"], b.trajectories["robot_q"])
         assert a.info["collision_pair_queries"] < b.info["collision_pair_queries"]
+
+
+def test_user_command_orders_agree_for_the_human(collab1_domain, human_domain) -> None:
+    """The human's MDP target lies at its own height (z = 0.96), so both command orders give
+    the same episode; collaboration keeps the released order (README, "Deviations")."""
+    assert collab1_domain.user_command.value == "drop_z_first"
+    clip = make_domain({"collab": {"user_command": "clip_3d"}})
+    clip_human = make_domain({**HUMAN_OVERRIDES, "collab": {**HUMAN_OVERRIDES["collab"],
+                                                            "user_command": "clip_3d"}})
+    cases = [(collab1_domain, clip, MECHANICS), (collab1_domain, clip, SAME_GOAL),
+             (human_domain, clip_human, np.concatenate([SAME_GOAL, [2.7, 1.5]]))]
+    for released, clipped, theta in cases:
+        a = released.evaluate(theta, seed=3, record=True)
+        b = clipped.evaluate(theta, seed=3, record=True)
+        assert a.ok and b.ok and a.objective == b.objective
+        np.testing.assert_array_equal(a.measures, b.measures)
+        np.testing.assert_array_equal(a.trajectories["human"], b.trajectories["human"])
+        assert np.all(a.trajectories["human"][:, 2] == 0.96)

@@ -2,13 +2,18 @@
 
 from __future__ import annotations
 
+import hashlib
+import json
 import math
 import pickle
+from pathlib import Path
 
 import numpy as np
 import pytest
 import torch
+from support import domain_values
 
+from sasgen.config import UserCommand
 from sasgen.domains import assistance as A
 from sasgen.domains.occupancy import occupancy_grid
 from sasgen.domains.teleop import (
@@ -20,6 +25,7 @@ from sasgen.domains.teleop import (
     regularization_cost,
 )
 
+BLEND_OVERRIDES = domain_values("teleop_blend")
 NO_DISTURBANCE = [0.0] * 5
 #: Goals far apart: the user's goal on the near right, the distractor on the far left.
 FAR_APART = np.array([0.55, -0.05, 0.65, 0.15, *NO_DISTURBANCE])
@@ -47,7 +53,8 @@ def test_attributes_from_config(teleop_domain):
     assert d.search_archive.learning_rate == 0.1 and d.search_archive.threshold_min == 0.0
     assert d.downsample_dims == (5, 20) and d.occupancy_channels == 1
     assert len(d.measure_names) == 2
-    assert d.max_time == 10.0 and d.waypoint_start == (0.41, 0.05)
+    assert d.max_time == 10.0 and d.waypoint_start == (0.41, 0.05, 0.795)
+    assert d.user_command is UserCommand.clip_3d
 
 
 def test_build_domain_dispatches_to_teleop(make_teleop_config):
@@ -103,11 +110,13 @@ def test_identical_goals_keep_uniform_belief_and_full_assistance(teleop_domain):
 
 
 def test_distance_and_waypoints_drive_the_user(teleop_domain):
-    # Waypoints: linspace from (0.41, 0.05) to goal 0, interior y shifted by d_k.
+    # Waypoints: linspace from (0.41, 0.05, 0.795) to goal 0 at the morsel height 0.96,
+    # interior y shifted by d_k.
     theta = np.array([0.6, 0.1, 0.55, 0.0, 0.01, -0.02, 0.03, -0.04, 0.05])
     w = teleop_domain.waypoints(theta)
     assert w.shape == (7, 3)
-    np.testing.assert_allclose(w[0, :2], [0.41, 0.05])
+    np.testing.assert_allclose(w[0], [0.41, 0.05, 0.795])
+    np.testing.assert_allclose(w[:, 2], np.linspace(0.795, 0.96, 7))
     np.testing.assert_allclose(w[-1], [0.6, 0.1, 0.96])
     base_y = np.linspace(0.05, 0.1, 7)
     np.testing.assert_allclose(w[1:6, 1], base_y[1:6] + theta[4:9])
@@ -187,6 +196,65 @@ def test_deterministic(teleop_domain):
     # A pickled copy (fresh PyBullet client) gives the same episode.
     c = pickle.loads(pickle.dumps(teleop_domain)).evaluate(theta, seed=0, record=True)
     np.testing.assert_array_equal(a.trajectories["robot_ee"], c.trajectories["robot_ee"])
+
+
+# ------------------------------------------------------------------------------ user command order
+
+RELEASED_ORDER = json.loads((Path(__file__).parent / "data" / "teleop_released_order.json").read_text())
+
+
+def _outcome(result):
+    digest = hashlib.sha256(np.ascontiguousarray(result.occupancy).tobytes()).hexdigest()[:16]
+    return [result.objective, result.info["ticks"], result.info["final_waypoint"],
+            result.info["final_belief_goal0"], digest]
+
+
+@pytest.mark.parametrize("name", ["teleop", "teleop_blend"])
+def test_drop_z_first_reproduces_the_released_order_outcomes_exactly(name, make_teleop_config):
+    # The fixture holds 24 scenarios (some outside the box) as sasgen simulated them before the
+    # user_command option existed: time, ticks, final waypoint, final belief and the occupancy
+    # grid's hash. drop_z_first must give them bit for bit (teleop_blend's default order).
+    overrides = {"teleop": {"user_command": "drop_z_first"}}
+    if name == "teleop_blend":
+        overrides = dict(BLEND_OVERRIDES)
+        assert overrides["teleop"]["user_command"] == "drop_z_first"
+    d = TeleopDomain(cfg=make_teleop_config(**overrides))
+    got = [_outcome(d.evaluate(np.array(th), seed=0)) for th in RELEASED_ORDER["thetas"]]
+    assert got == RELEASED_ORDER[name]
+
+
+def test_clip_3d_slows_the_user_on_a_fixed_scenario(make_teleop_config):
+    # FAR_APART with the paper's W_0 = (0.41, 0.05, 0.795): the EE starts at z = 0.982, so the
+    # first waypoints sit ~17 cm below it. Under clip_3d that vertical offset takes most of
+    # the capped norm and the planar user command is small until the assistance (which moves
+    # in z) has brought the EE down; the released order ignores z and pushes at full speed.
+    released = TeleopDomain(cfg=make_teleop_config(teleop={"user_command": "drop_z_first"}))
+    clip = TeleopDomain(cfg=make_teleop_config(teleop={"user_command": "clip_3d"}))
+    r_rel = released.evaluate(FAR_APART, seed=0, record=True)
+    r_3d = clip.evaluate(FAR_APART, seed=0, record=True)
+    assert r_rel.info["reached_goal"] and r_3d.info["reached_goal"]
+    assert r_rel.info["ticks"] == 168 and r_rel.objective == pytest.approx(4.2)
+    assert r_3d.info["ticks"] == 197 and r_3d.objective == pytest.approx(4.925)
+    # Same scenario, same measures; only the episode differs. After 1 s the clip_3d EE is
+    # behind in x (the user pushes less) and lower than at the start.
+    np.testing.assert_array_equal(r_rel.measures, r_3d.measures)
+    x_rel, x_3d = r_rel.trajectories["robot_ee"][40], r_3d.trajectories["robot_ee"][40]
+    assert x_3d[0] < x_rel[0] - 0.01
+
+
+def test_clip_3d_lengthens_episodes_on_average(make_teleop_config):
+    # Over the 24 fixture scenarios: with clip_3d the episodes that succeed under both orders
+    # are ~0.8 s longer on average, and more scenarios time out (10 s).
+    clip = TeleopDomain(cfg=make_teleop_config())
+    assert clip.user_command is UserCommand.clip_3d  # the teleop default
+    t_rel = np.array([row[0] for row in RELEASED_ORDER["teleop"]])
+    t_3d = np.array([clip.evaluate(np.array(th), seed=0).objective
+                     for th in RELEASED_ORDER["thetas"]])
+    both = (t_rel < 10.0) & (t_3d < 10.0)
+    assert both.sum() >= 18
+    assert 0.6 < float(np.mean(t_3d[both] - t_rel[both])) < 1.0
+    assert np.all(t_3d[both] >= t_rel[both])
+    assert (t_3d >= 10.0).sum() > (t_rel >= 10.0).sum()
 
 
 def test_wrong_shape_raises(teleop_domain):

@@ -21,12 +21,15 @@ ROOT = Path(__file__).resolve().parents[2]
 def test_multirun_creates_parent_with_two_children(tmp_path, launcher):
     from mlflow.tracking import MlflowClient
 
+    from sasgen.threads import available_cpus
+
     uri = f"sqlite:///{tmp_path}/mlflow.db"
     cmd = [sys.executable, "-m", "sasgen", "-m", *launcher,
            "algo=random", "domain=teleop", "seed=1,2", "budget=30", "progress=false",
            f"tracking.uri={uri}", "tracking.experiment=sweep-test",
            f"hydra.sweep.dir={tmp_path / 'multi'}"]
-    env = dict(os.environ, OMP_NUM_THREADS="1")
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("OMP_NUM_THREADS", "SLURM_CPUS_PER_TASK")}
     proc = subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr[-3000:]
     client = MlflowClient(tracking_uri=uri)
@@ -38,6 +41,11 @@ def test_multirun_creates_parent_with_two_children(tmp_path, launcher):
     assert sorted(r.data.tags["seed"] for r in children) == ["1", "2"]
     assert all(r.info.status == "FINISHED" for r in children)
     assert all("seed=" in r.data.tags["hydra_overrides"] for r in children)
+    # Thread pools sized to the job's share: joblib runs 2 jobs side by side (n_jobs=2), so
+    # each gets available // 2; submitit gives cpus_per_task (unset = 1).
+    expected = max(1, available_cpus() // 2) if launcher[0].endswith("local_parallel") else 1
+    assert [r.data.tags["threads"] for r in children] == [str(expected)] * 2
+    assert all(r.data.tags["threads_source"] == "launcher" for r in children)
     assert (tmp_path / "multi" / "mlflow_parent_run_id").read_text().strip() == parents[0].info.run_id
 
 

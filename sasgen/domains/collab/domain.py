@@ -27,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from sasgen.config import CollabConfig, CollabMeasures, CollabObjective
+from sasgen.config import CollabConfig, CollabMeasures, CollabObjective, UserCommand
 from sasgen.domains import assistance as A
 from sasgen.domains.base import Domain, ScenarioError, ScenarioResult
 from sasgen.domains.collab import scenario as S
@@ -112,6 +112,7 @@ class CollabDomain(Domain):
         if ccfg.human_penalty not in ("reference", "single"):
             raise ValueError(f"collab.human_penalty: unknown {ccfg.human_penalty!r}")
         self.human_penalty_reference = ccfg.human_penalty == "reference"
+        self.user_command = UserCommand(ccfg.user_command)
         self.regions = collab_regions()
         self.repairer = MIQPRepair(
             regions=self.regions,
@@ -178,7 +179,8 @@ class CollabDomain(Domain):
         finally:
             if timers is not None:
                 timers["mdp"] = timers.get("mdp", 0.0) + _time.perf_counter() - t0
-        human = CollabHuman(mdp=mdp, goals=goals, vel_coeff=vel_coeff, rng=rng)
+        human = CollabHuman(mdp=mdp, goals=goals, vel_coeff=vel_coeff, rng=rng,
+                            clip_3d=self.user_command is UserCommand.clip_3d)
         robot = CollabRobot(policy=CollabPolicy(goals=goals))
         if timers is not None:
             for key in ("kinematics", "policy", "human", "self_collision"):

@@ -78,6 +78,9 @@ class CollabHuman:
         rng: Generator of the stochastic policy; None = deterministic argmax policy.
         start: Start position (x, y, z).
         work_ticks: Work duration in ticks.
+        clip_3d: Cap the UserBot command in 3-D before dropping z (``user_command=clip_3d``);
+            the MDP target sits at the hand's own height, so this changes nothing unless the
+            hand leaves z = 0.96.
 
     Attributes:
         position: Current hand position ``[x, y, z]``.
@@ -96,6 +99,7 @@ class CollabHuman:
         rng: np.random.Generator | None = None,
         start: Sequence[float] = HUMAN_START,
         work_ticks: int = HUMAN_WORK_TICKS,
+        clip_3d: bool = False,
     ) -> None:
         self.mdp = mdp
         self.goals = list(goals)
@@ -103,6 +107,7 @@ class CollabHuman:
         self.rng = rng
         self.start = tuple(float(v) for v in start)
         self.work_ticks = int(work_ticks)
+        self.clip_3d = bool(clip_3d)
         self.quaternion = A.GOAL_QUATERNION
         self.position = list(self.start)
         self.state = HumanState.MOVE
@@ -117,7 +122,10 @@ class CollabHuman:
         state = self.state
         if state is HumanState.MOVE:
             p = self.position
-            v = A.user_bot(p, self.mdp.next_location(p, self.cur_goal, self.rng))
+            target = self.mdp.next_location(p, self.cur_goal, self.rng)
+            if self.clip_3d:  # the MDP target lies at the goal height (`domains.md` §4.5)
+                target = (target[0], target[1], A.GOAL_Z)
+            v = A.user_bot(p, target, clip_3d=self.clip_3d)
             if A.at_goal(p, self.quaternion, self.goals[self.cur_goal], A.QUAT_THRESHOLD_COLLAB):
                 self.state = HumanState.WAITING
                 return v, Status.WAITING  # the arrival-tick command is still returned

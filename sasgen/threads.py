@@ -1,0 +1,114 @@
+"""How many threads a job's torch, BLAS and OpenMP pools get (README, "Threads").
+
+A surrogate run spends most of its time in small tensor ops. On a loaded machine a pool wider
+than the CPUs the job really owns makes them several times slower (threads wait on each other
+and on the other jobs), so by default a job uses the CPUs it actually has:
+
+1. an explicit ``threads=N`` (N >= 1) wins;
+2. under SLURM, ``SLURM_CPUS_PER_TASK``;
+3. inside a sweep whose launcher runs jobs side by side, the launcher's share: ``available //
+   n_jobs`` for joblib (``hydra/launcher=local_parallel``), ``cpus_per_task`` for submitit;
+4. otherwise the CPUs the process may run on: its affinity mask, capped by a cgroup CPU quota.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import os
+from pathlib import Path
+from typing import Any
+
+__all__ = ["apply_threads", "available_cpus", "job_threads"]
+
+log = logging.getLogger("sasgen")
+
+#: Environment variables that size the OpenMP / BLAS pools of child processes.
+_POOL_ENV = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+
+
+def _cgroup_quota(root: Path = Path("/sys/fs/cgroup")) -> int | None:
+    """CPUs allowed by a cgroup v2 (``cpu.max``) or v1 (``cpu.cfs_quota_us``) quota, if any."""
+    try:
+        text = (root / "cpu.max").read_text().split()
+        if text and text[0] != "max":
+            return max(1, math.ceil(int(text[0]) / int(text[1])))
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        quota = int((root / "cpu" / "cpu.cfs_quota_us").read_text())
+        period = int((root / "cpu" / "cpu.cfs_period_us").read_text())
+        if quota > 0 and period > 0:
+            return max(1, math.ceil(quota / period))
+    except (OSError, ValueError):
+        pass
+    return None
+
+
+def available_cpus() -> int:
+    """CPUs this process may use: its affinity mask, capped by a cgroup quota."""
+    try:
+        n = len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        n = os.cpu_count() or 1
+    quota = _cgroup_quota()
+    return max(1, min(n, quota) if quota else n)
+
+
+def _launcher_share(launcher: Any, available: int) -> int | None:
+    """Threads per job for a Hydra launcher config that runs jobs side by side, else None."""
+    if launcher is None:
+        return None
+    target = str(launcher.get("_target_", ""))
+    if "Joblib" in target:
+        n_jobs = int(launcher.get("n_jobs") or 1)
+        if n_jobs < 0:  # joblib: -1 = all CPUs, -2 = all but one, ...
+            n_jobs = max(1, available + 1 + n_jobs)
+        return max(1, available // max(1, n_jobs))
+    if "submitit" in target:
+        cpus = launcher.get("cpus_per_task")
+        return max(1, min(int(cpus), available)) if cpus else 1
+    return None
+
+
+def job_threads(explicit: int | None = None, *, launcher: Any = None,
+                env: dict[str, str] | None = None) -> tuple[int, str]:
+    """The thread count of this job and where it came from.
+
+    Args:
+        explicit: ``threads`` from the config (None or 0 = decide here).
+        launcher: The Hydra launcher config of a multirun job (``HydraConfig.get().launcher``),
+            None for a single run.
+        env: Environment to read ``SLURM_CPUS_PER_TASK`` from (default ``os.environ``).
+
+    Returns:
+        ``(threads, source)`` with source ``explicit`` | ``slurm`` | ``launcher`` | ``cpus``.
+    """
+    if explicit:
+        return int(explicit), "explicit"
+    env = os.environ if env is None else env
+    available = available_cpus()
+    slurm = env.get("SLURM_CPUS_PER_TASK")
+    if slurm and slurm.isdigit() and int(slurm) > 0:
+        return int(slurm), "slurm"
+    share = _launcher_share(launcher, available)
+    if share is not None:
+        return share, "launcher"
+    return available, "cpus"
+
+
+def apply_threads(n: int) -> None:
+    """Sizes torch's intra-op pool and the process's BLAS / OpenMP pools to ``n`` threads.
+
+    Child processes (Dask workers, DataLoader workers) inherit the pool sizes through the
+    ``OMP_NUM_THREADS`` family unless those are already set.
+    """
+    import torch
+    from threadpoolctl import threadpool_limits
+
+    n = max(1, int(n))
+    torch.set_num_threads(n)
+    threadpool_limits(limits=n)
+    for key in _POOL_ENV:
+        os.environ.setdefault(key, str(n))
+    log.debug("threads: %d", n)
