@@ -36,6 +36,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from sasgen.surrogates import SurrogateDataset, SurrogateModel, SurrogateScorer  # noqa: E402
+from sasgen.surrogates.model import bf16_conv_supported  # noqa: E402
 
 BATCH = 296
 DQD_POINTS = 8
@@ -295,7 +296,7 @@ def main() -> None:
     rounds = 8 if args.quick else 30
     print(
         f"torch {torch.__version__}, threads {torch.get_num_threads()}, clock {args.clock}, "
-        f"bf16 oneDNN: {torch.ops.mkldnn._is_mkldnn_bf16_supported()}"
+        f"bf16 oneDNN: {bf16_conv_supported('cpu')}"
     )
     rng = np.random.default_rng(0)
     settings = [
@@ -336,8 +337,11 @@ def main() -> None:
         variants = {
             "fast float32": {"dtype": "float32", "channels_last": False},
             "fast float32 cl": {"dtype": "float32", "channels_last": True},
-            "fast bfloat16 cl": {"dtype": "bfloat16", "channels_last": True},
         }
+        if bf16_conv_supported("cpu"):
+            variants["fast bfloat16 cl"] = {"dtype": "bfloat16", "channels_last": True}
+        else:
+            print("  (no bfloat16 convolutions on this CPU: bfloat16 variant skipped)")
         if args.wait_quiet:
             wait_quiet(args.quiet_ms, args.wait_quiet)
         print(f"  load probe (512^2 matmul): {load_probe():.2f} ms (higher = machine busier)")
@@ -386,32 +390,46 @@ def main() -> None:
             f"  score_with_jacobian({DQD_POINTS}) eager {fmt(t_jac_e)} | fast (default) {fmt(t_jac)}"
         )
 
-        # One training step of each network (batch 64).
+        # One training step (forward, backward, AdamW step) of each network at batch 64, with
+        # the modules' own forward and with the exact fast layer forms (training.fast_layers),
+        # alternating, on copies (the timed steps change the weights).
+        import copy
+
+        from sasgen.surrogates.fast_train import occupancy_forward, predict_forward
+
         xt = torch.as_tensor(ds.inputs[:64])
         gt = torch.as_tensor(ds.grids[:64])
         yt = torch.as_tensor(ds.targets[:64])
         kl, mse = torch.nn.KLDivLoss(reduction="batchmean"), torch.nn.MSELoss()
-        model.occ_net.train()
-        model.pred_net.train()
+        occ, pred = copy.deepcopy(model.occ_net).train(), copy.deepcopy(model.pred_net).train()
+        occ_opt = torch.optim.AdamW(occ.parameters(), lr=1e-4, weight_decay=0.01)
+        pred_opt = torch.optim.AdamW(pred.parameters(), lr=1e-4, weight_decay=0.01)
         with torch.no_grad():
             gp = model.occ_net(xt)
 
-        def occ_step():
-            loss = kl(model.occ_net(xt), gt)
-            model.occ_opt.zero_grad()
+        def step(opt, loss):
+            opt.zero_grad(set_to_none=True)
             loss.backward()
+            opt.step()
 
-        def pred_step():
-            loss = mse(model.pred_net(xt, gp), yt)
-            model.pred_opt.zero_grad()
-            loss.backward()
-
-        t_occ = bench(occ_step, rounds=rounds // 2)
-        t_pred = bench(pred_step, rounds=rounds // 2)
-        model.occ_net.eval()
-        model.pred_net.eval()
-        print(f"  train step occ (fwd+bwd, 64)   {fmt(t_occ)}")
-        print(f"  train step pred (fwd+bwd, 64)  {fmt(t_pred)}")
+        variants = {
+            "module": (lambda: step(occ_opt, kl(occ(xt), gt)),
+                       lambda: step(pred_opt, mse(pred(xt, gp), yt))),
+            "fast_layers": (lambda: step(occ_opt, kl(occupancy_forward(occ, xt), gt)),
+                            lambda: step(pred_opt, mse(predict_forward(pred, xt, gp), yt))),
+        }
+        times = {k: ([], []) for k in variants}
+        for _ in range(3):  # alternating rounds
+            for k, (f_occ, f_pred) in variants.items():
+                times[k][0].append(bench(f_occ, rounds=max(4, rounds // 4)))
+                times[k][1].append(bench(f_pred, rounds=max(4, rounds // 4)))
+        for k, (t_o, t_p) in times.items():
+            best_o, best_p = min(t_o), min(t_p)
+            print(f"  train step ({k:11s}, 64): occ {fmt(best_o)} | pred {fmt(best_p)}")
+        t_occ, t_pred = min(times["fast_layers"][0]), min(times["fast_layers"][1])
+        ratio_o = min(times["module"][0])[0] / t_occ[0]
+        ratio_p = min(times["module"][1])[0] / t_pred[0]
+        print(f"  fast_layers speed-up: occ {ratio_o:.2f}x, pred {ratio_p:.2f}x (target: 4 ms each)")
         steps = (10_000 // 64) * 200
         print(
             f"  -> one outer-iteration retrain at 10k samples (2 x 100 epochs, {steps} steps) "

@@ -342,6 +342,14 @@ def validate(cfg: Any) -> None:
                  "the surrogate algorithms need a surrogate config (surrogate=occupancy|mlp)")
     if cfg.surrogate is not None:
         _check_surrogate(cfg.surrogate)
+        inf = cfg.surrogate.get("inference") or {}
+        if inf.get("dtype") == "bfloat16" and a.kind in (AlgoKind.sas, AlgoKind.dsas):
+            from sasgen.surrogates.model import bf16_conv_supported, resolve_device
+
+            dev = resolve_device(str(cfg.device))
+            _require(bf16_conv_supported(dev), "surrogate.inference.dtype",
+                     f"bfloat16 convolutions are not supported on this {dev.type.upper()} "
+                     "(oneDNN needs AMX or AVX512-BF16); use auto or float32")
     e = cfg.eval
     _require(e.kind in ("local", "dask"), "eval.kind",
              f"must be one of ['local', 'dask'], got {e.kind!r}")

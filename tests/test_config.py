@@ -98,3 +98,27 @@ def test_config_roundtrips_to_yaml():
     cfg = compose_config(["algo=dsas", "domain=collab2"])
     text = OmegaConf.to_yaml(cfg, resolve=True)
     assert "path_overlap" in text and "dsas" in text
+
+
+def test_bfloat16_on_a_cpu_without_it_fails_before_work(monkeypatch):
+    """An explicit bfloat16 request on a CPU without bf16 convolutions names the key; auto
+    falls back to float32 there."""
+    import torch
+
+    from sasgen.config import ConfigError, validate
+    from sasgen.surrogates import model as M
+
+    monkeypatch.setattr(M, "bf16_conv_supported", lambda device="cpu": False)
+    cfg = compose_config(["algo=sas", "device=cpu", "surrogate.inference.dtype=bfloat16"])
+    with pytest.raises(ConfigError, match="surrogate.inference.dtype"):
+        validate(cfg)
+    validate(compose_config(["algo=sas", "device=cpu", "surrogate.inference.dtype=auto"]))
+    assert M._conv_dtype("auto", torch.device("cpu")) == torch.float32
+    with pytest.raises(M.SurrogateError, match="bfloat16"):
+        M._conv_dtype("bfloat16", torch.device("cpu"))
+
+
+def test_dsas_defaults_to_the_papers_zero_parent_behaviour():
+    """algo.zero_parent defaults to keep (pyribs and the paper's runs); skip is an option."""
+    assert compose_config(["algo=dsas"]).algo.zero_parent == "keep"
+    assert compose_config(["algo=dsas", "algo.zero_parent=skip"]).algo.zero_parent == "skip"

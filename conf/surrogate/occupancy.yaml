@@ -43,6 +43,7 @@ training:                        # search.md §6.3
   # CPU-setting levers (README, "CPU preset"); the paper's training has both off.
   standardize_targets: false     # learn per-output z-scores of [objective/N, m1, m2]
   min_steps: 0                   # raise the epochs of a retrain to at least this many steps
+  fast_layers: true              # exact cheaper layer forms in training (sasgen/surrogates/fast_train.py)
 
 inference:
   fast: true                     # BatchNorm-folded, sub-pixel FastSurrogateNet (same function, ~1e-5)

@@ -14,6 +14,7 @@ net frozen (eval mode, no gradients), the downstream net for ``pred_epochs`` epo
 from __future__ import annotations
 
 import copy
+import functools
 import logging
 import math
 import os
@@ -32,6 +33,7 @@ from sasgen.config import (
     SURROGATE_OPTIMIZERS,
 )
 from sasgen.surrogates.dataset import SurrogateDataset
+from sasgen.surrogates.fast_train import occupancy_forward, predict_forward
 from sasgen.surrogates.networks import (
     NUM_OUTPUTS,
     FastSurrogateNet,
@@ -40,7 +42,14 @@ from sasgen.surrogates.networks import (
     PredictNet,
 )
 
-__all__ = ["SurrogateError", "SurrogateModel", "DEFAULT_CONFIG", "merge_config", "resolve_device"]
+__all__ = [
+    "DEFAULT_CONFIG",
+    "SurrogateError",
+    "SurrogateModel",
+    "bf16_conv_supported",
+    "merge_config",
+    "resolve_device",
+]
 
 logger = logging.getLogger(__name__)
 
@@ -83,6 +92,9 @@ DEFAULT_CONFIG: dict[str, Any] = {
         # CPU-setting levers (README, "CPU preset"); both off = the paper's training.
         "standardize_targets": False,  # train on per-output z-scores of the dataset's targets
         "min_steps": 0,  # at least this many optimizer steps per network and retrain
+        # Exact re-arrangements of slow layers during training (sasgen/surrogates/fast_train.py);
+        # false = the modules' own forward (same function, other float rounding).
+        "fast_layers": True,
     },
     "inference": {
         "fast": True,  # BatchNorm-folded FastSurrogateNet; False = eager nets in eval mode
@@ -145,16 +157,28 @@ def resolve_device(device: str | torch.device) -> torch.device:
 _DTYPES = {"float32": torch.float32, "float64": torch.float64, "bfloat16": torch.bfloat16}
 
 
+def bf16_conv_supported(device: torch.device | str = "cpu") -> bool:
+    """Whether bfloat16 convolutions run on ``device`` (CPU: oneDNN with AMX / AVX512-BF16)."""
+    device = torch.device(device)
+    if device.type == "cuda":
+        return bool(torch.cuda.is_available() and torch.cuda.is_bf16_supported())
+    try:
+        return bool(torch.ops.mkldnn._is_mkldnn_bf16_supported())
+    except Exception:  # noqa: BLE001 - builds without oneDNN
+        return False
+
+
 def _conv_dtype(name: str, device: torch.device) -> torch.dtype:
     if name == "auto":
-        if device.type == "cuda":
-            return torch.bfloat16 if torch.cuda.is_bf16_supported() else torch.float32
-        try:
-            return torch.bfloat16 if torch.ops.mkldnn._is_mkldnn_bf16_supported() else torch.float32
-        except Exception:  # noqa: BLE001
-            return torch.float32
+        return torch.bfloat16 if bf16_conv_supported(device) else torch.float32
     if name not in INFERENCE_DTYPES:
         raise ValueError(f"inference dtype must be one of {list(INFERENCE_DTYPES)}, got {name!r}")
+    if name == "bfloat16" and not bf16_conv_supported(device):
+        raise SurrogateError(
+            f"surrogate.inference.dtype=bfloat16: this {device.type.upper()} has no bfloat16 "
+            "convolutions (oneDNN needs AMX or AVX512-BF16); use auto (bfloat16 where "
+            "supported) or float32"
+        )
     return _DTYPES[name]
 
 
@@ -441,6 +465,10 @@ class SurrogateModel:
             self.target_shift, self.target_scale = shift.float(), scale.float()
             y = (y - shift) / scale
 
+        fast = bool(self.cfg["training"]["fast_layers"])
+        occ_fwd = functools.partial(occupancy_forward, self.occ_net) if fast else self.occ_net
+        pred_fwd = (functools.partial(predict_forward, self.pred_net)
+                    if fast and isinstance(self.pred_net, PredictNet) else self.pred_net)
         grid_pred = None
         if self.occ_net is not None:
             grids = torch.as_tensor(dataset.grids, device=self.device)
@@ -449,7 +477,7 @@ class SurrogateModel:
             for epoch in range(1, occ_epochs + 1):
                 losses = []
                 for idx in self._batches(n):
-                    loss = kl(self.occ_net(x[idx]), grids[idx])
+                    loss = kl(occ_fwd(x[idx]), grids[idx])
                     losses.append(self._check_loss(loss, "occupancy", epoch, good))
                     self.occ_opt.zero_grad(set_to_none=True)
                     loss.backward()
@@ -469,9 +497,9 @@ class SurrogateModel:
             losses = []
             for idx in self._batches(n):
                 if grid_pred is not None:
-                    pred = self.pred_net(x[idx], grid_pred[idx])
+                    pred = pred_fwd(x[idx], grid_pred[idx])
                 else:
-                    pred = self.pred_net(x[idx])
+                    pred = pred_fwd(x[idx])
                 loss = mse(pred, y[idx])
                 losses.append(self._check_loss(loss, "downstream", epoch, good))
                 self.pred_opt.zero_grad(set_to_none=True)

@@ -8,6 +8,7 @@ import pytest
 from support import compose_config
 
 from sasgen.run import run
+from sasgen.surrogates.model import bf16_conv_supported
 from sasgen.tracking import MemorySink
 
 TINY = ["algo.inner_itrs=4", "algo.initial_sols=24", "surrogate.training.epochs=2",
@@ -47,7 +48,9 @@ def test_outer_loop_end_to_end(tmp_path, algo, domain, budget):
     assert (result.output_dir / "surrogate" / "dataset.npz").exists()
 
 
-@pytest.mark.parametrize("dtype", ["float32", "bfloat16"])
+@pytest.mark.parametrize("dtype", ["float32", pytest.param("bfloat16", marks=pytest.mark.skipif(
+    not bf16_conv_supported("cpu"),
+    reason="this CPU has no bfloat16 convolutions (oneDNN needs AMX / AVX512-BF16)"))])
 def test_same_seed_same_archive_on_cpu(tmp_path, dtype):
     """Same seed, same archive, for both inference precisions (README, inference precision)."""
     args = ["algo=dsas", "domain=teleop", "budget=50", "seed=7", f"surrogate.inference.dtype={dtype}"]

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import copy
+
 import numpy as np
 import pytest
 import torch
@@ -172,3 +174,86 @@ def test_config_validation():
     assert isinstance(adam.pred_opt, torch.optim.Adam)
     assert isinstance(make().pred_opt, torch.optim.AdamW)
     assert make().pred_opt.defaults["weight_decay"] == 0.01
+
+
+def test_standardized_targets_round_trip(tmp_path):
+    """standardize_targets: the nets learn z-scores of the dataset's targets; predict() maps
+    them back; the shift and scale travel with the weights."""
+    ds = dataset(n=48, channels=1)
+    cfg = {"training": {"epochs": 3, "batch_size": 16, "standardize_targets": True}}
+    model = make(cfg=cfg)
+    model.train(ds)
+    np.testing.assert_allclose(model.target_shift.numpy(), ds.targets.mean(axis=0), rtol=1e-5)
+    np.testing.assert_allclose(model.target_scale.numpy(), ds.targets.std(axis=0), rtol=1e-4)
+    with torch.inference_mode():
+        z = model.fast_net(torch.as_tensor(ds.inputs[:5]))
+    expected = z.double().numpy() * ds.targets.std(axis=0) + ds.targets.mean(axis=0)
+    np.testing.assert_allclose(model.predict(ds.inputs[:5]), expected, rtol=1e-4, atol=1e-6)
+    np.testing.assert_allclose(model.predict_eager(ds.inputs[:5]), model.predict(ds.inputs[:5]),
+                               atol=1e-4)
+    path = tmp_path / "model.pt"
+    model.save(path)
+    back = make(cfg=cfg, seed=5).load(path)
+    np.testing.assert_array_equal(back.predict(ds.inputs), model.predict(ds.inputs))
+    plain = make()
+    plain.train(ds)
+    assert plain.target_scale is None  # off by default (the paper's training)
+
+
+def test_min_steps_raises_the_epochs_of_small_datasets():
+    """min_steps: 40 samples at batch 16 are 2 steps an epoch; 3 epochs give 6 steps, so
+    min_steps=10 trains 5 epochs; a dataset with enough steps keeps its configured epochs."""
+    cfg = {"training": {"epochs": 3, "batch_size": 16, "min_steps": 10}}
+    out = make(cfg=cfg).train(dataset(n=40))
+    assert out["occ_epochs"] == 5 and out["pred_epochs"] == 5
+    out = make(cfg=cfg).train(dataset(n=80))  # 5 steps an epoch x 3 = 15 >= 10
+    assert out["occ_epochs"] == 3 and out["pred_epochs"] == 3
+    out = make().train(dataset(n=40))
+    assert out["occ_epochs"] == 3
+
+
+@pytest.mark.parametrize("channels", [1, 2])
+def test_fast_layers_follow_the_module_path(channels):
+    """training.fast_layers re-arranges slow layers (fast_train.py) without changing the
+    function. In float64 (where rounding cannot hide a real difference) 12 AdamW steps of both
+    forms give the same loss trajectory and weights to 1e-9. In float32 the trajectories agree
+    to ~1e-3 only: the conv / linear biases in front of a BatchNorm have a true gradient of 0,
+    so their float32 gradients are rounding noise, and Adam's first steps turn the sign of any
+    near-zero gradient into a full learning-rate step, whatever path computed it."""
+    from sasgen.surrogates.fast_train import occupancy_forward, predict_forward
+
+    ds = dataset(n=64, channels=channels)
+    model = make(channels=channels)
+    x = torch.as_tensor(ds.inputs).double()
+    grids = torch.as_tensor(ds.grids).double()
+    y = torch.as_tensor(ds.targets).double()
+    kl, mse = torch.nn.KLDivLoss(reduction="batchmean"), torch.nn.MSELoss()
+
+    def trajectory(fast: bool) -> tuple[list[float], list[torch.Tensor]]:
+        occ = copy.deepcopy(model.occ_net).double().train()
+        pred = copy.deepcopy(model.pred_net).double().train()
+        opt = torch.optim.AdamW(list(occ.parameters()) + list(pred.parameters()), lr=1e-3)
+        losses = []
+        for step in range(12):
+            idx = torch.arange(16) + 16 * (step % 4)
+            log_occ = occupancy_forward(occ, x[idx]) if fast else occ(x[idx])
+            out = predict_forward(pred, x[idx], log_occ) if fast else pred(x[idx], log_occ)
+            loss = kl(log_occ, grids[idx]) + mse(out, y[idx])
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+            losses.append(float(loss))
+        return losses, [p.detach() for p in list(occ.parameters()) + list(pred.parameters())]
+
+    (loss_a, w_a), (loss_b, w_b) = trajectory(False), trajectory(True)
+    np.testing.assert_allclose(loss_b, loss_a, rtol=1e-9)
+    for a, b in zip(w_a, w_b):
+        torch.testing.assert_close(b, a, rtol=1e-7, atol=1e-8)  # pre-BatchNorm biases: noise
+    # float32, through SurrogateModel.train: the same trajectory to Adam's float32 tolerance.
+    slow = make(channels=channels, cfg={"training": {"epochs": 1, "batch_size": 16,
+                                                     "fast_layers": False}})
+    fast = make(channels=channels, cfg={"training": {"epochs": 1, "batch_size": 16}})
+    for _ in range(4):
+        a, b = slow.train(ds), fast.train(ds)
+        assert a["occ_loss"] == pytest.approx(b["occ_loss"], rel=1e-5)
+        assert a["pred_loss"] == pytest.approx(b["pred_loss"], rel=0.1)

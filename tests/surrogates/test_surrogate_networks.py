@@ -7,6 +7,7 @@ import pytest
 import torch
 from surrogate_helpers import randomize_batchnorm
 
+from sasgen.surrogates.model import bf16_conv_supported
 from sasgen.surrogates.networks import (
     FastSurrogateNet,
     MLPNet,
@@ -147,6 +148,8 @@ def test_fast_net_float64_and_mlp():
         assert torch.allclose(fast_mlp(x), mlp(x), atol=1e-5)
 
 
+@pytest.mark.skipif(not bf16_conv_supported("cpu"),
+                    reason="this CPU has no bfloat16 convolutions (oneDNN needs AMX / AVX512-BF16)")
 def test_fast_net_bfloat16_runs():
     occ = OccupancyNet(solution_dim=9, channels=2).eval()
     pred = PredictNet(solution_dim=9, channels=2, fusion="auto").eval()

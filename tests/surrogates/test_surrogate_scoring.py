@@ -135,3 +135,29 @@ def test_empty_batch():
     assert res.objective.shape == (0,) and res.measures.shape == (0, 5)
     jres = scorer.score_with_jacobian(empty)
     assert jres.jacobian.shape == (0, 6, 9) and jres.finite.shape == (0,)
+
+
+def test_jacobian_includes_the_target_standardization():
+    """With standardized targets the scorer sees de-standardized outputs, and the Jacobian
+    carries the per-output scale (finite differences of the scored function)."""
+    domain = TeleopLikeDomain()
+    model = model_for(domain, F64)
+    model.target_shift = torch.tensor([0.5, 0.1, 0.05])
+    model.target_scale = torch.tensor([0.2, 0.03, 0.004])
+    scorer = SurrogateScorer(model, domain)
+    raw = raw_batch(domain, 4, seed=2)
+    obj, meas, jac, finite = scorer.score_with_jacobian(raw)
+    base = full_function(scorer, raw)
+    np.testing.assert_allclose(np.concatenate([obj[:, None], meas], axis=1), base, atol=1e-10)
+    h = 1e-6
+    fd = np.zeros_like(jac)
+    for j in range(domain.solution_dim):
+        plus, minus = raw.copy(), raw.copy()
+        plus[:, j] += h
+        minus[:, j] -= h
+        fd[:, :, j] = (full_function(scorer, plus) - full_function(scorer, minus)) / (2 * h)
+    np.testing.assert_allclose(jac, fd, atol=1e-6, rtol=1e-4)
+    # The measure rows are the raw network's rows times the scale.
+    model.target_shift = model.target_scale = None
+    _, _, raw_jac, _ = scorer.score_with_jacobian(raw)
+    np.testing.assert_allclose(jac[:, 1], raw_jac[:, 1] * 0.03, rtol=1e-6, atol=1e-12)
