@@ -6,9 +6,9 @@
 # so the archive at 2,000 is exactly that of a 2,000-budget run). The baselines run at both
 # budgets (CMA-MAE's batch of 296 does not stop at 2,000 otherwise). Ends with the report's
 # table and the study table (experiments/cpu_study_table.py: mean ± SEM, n, wall time).
-#   experiments/cpu_study.sh                  # 3 seeds (about 2.5 h on 2 cores)
+#   experiments/cpu_study.sh                  # 3 seeds, candidate "cpu" (about 1.5 h on 2 cores)
 #   SMOKE=1 experiments/cpu_study.sh          # budget 300/200, 20 inner iterations, 1 seed
-#   CANDIDATES="levers" experiments/cpu_study.sh
+#   CANDIDATES="cpu levers preset" SKIP_BASELINES=1 experiments/cpu_study.sh
 # Jobs run two at a time (hydra/launcher=local_parallel, one thread each: sasgen/threads.py).
 source "$(dirname "$0")/_lib.sh"
 NAME=$(exp_name cpu-study)
@@ -19,7 +19,7 @@ INNER_SMOKE=()
 if [[ $SMOKE == 1 ]]; then
   SEEDS=${SMOKE_SEEDS%%,*}; BIG=300; SMALL=200; INNER_SMOKE=(algo.inner_itrs=20 surrogate.training.epochs=2)
 fi
-CANDIDATES=${CANDIDATES:-"levers preset"}
+CANDIDATES=${CANDIDATES:-"cpu"}
 
 # candidate <name>: the overrides of a CPU setting, on top of experiment=cpu_preset's inner
 # loop (1,000 iterations), training (20 epochs) and bfloat16 inference.
@@ -27,6 +27,9 @@ candidate() {
   case $1 in
     preset) echo "" ;;   # experiment=cpu_preset as it was before the study
     levers) echo "surrogate.training.standardize_targets=true surrogate.training.min_steps=500" ;;
+    # the levers on a shorter inner loop and training (fits 30 min a run on 2 cores), with the
+    # DSAS zero-parent fix: at 500 inner iterations an emitter stuck at the origin is lost
+    cpu) echo "surrogate.training.standardize_targets=true surrogate.training.min_steps=300 algo.inner_itrs=500 surrogate.training.epochs=10 algo.zero_parent=skip" ;;
     *) echo "unknown candidate $1" >&2; exit 2 ;;
   esac
 }
@@ -39,8 +42,10 @@ run_sweep() {   # run_sweep <overrides...>
   "$PYTHON" -m sasgen "${args[@]}" "$@"
 }
 
-# Baselines: cheap, both budgets.
-run_sweep algo=cma_mae,random domain=teleop "seed=$SEEDS" "budget=$SMALL,$BIG" "+study.candidate=baseline"
+# Baselines: cheap, both budgets (SKIP_BASELINES=1: already in the store).
+if [[ ${SKIP_BASELINES:-0} != 1 ]]; then
+  run_sweep algo=cma_mae,random domain=teleop "seed=$SEEDS" "budget=$SMALL,$BIG" "+study.candidate=baseline"
+fi
 for c in $CANDIDATES; do
   # shellcheck disable=SC2046
   run_sweep experiment=cpu_preset algo=dsas,sas domain=teleop "seed=$SEEDS" "budget=$BIG" \
