@@ -107,7 +107,7 @@ def main() -> None:
     print(f"torch {torch.__version__}, {torch.get_num_threads()} threads, {os.cpu_count()} cores, "
           f"oneDNN bf16 {'yes' if amx else 'NO (bf16 figures are emulated, slow)'}")
 
-    state = torch.load(args.model, map_location="cpu", weights_only=False) if args.model else None
+    state = torch.load(args.model, map_location="cpu", weights_only=True) if args.model else None
     variants = {}
     for algo in ("sas", "dsas"):
         for dtype in dtypes:

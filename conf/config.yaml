@@ -34,7 +34,8 @@ hydra:
       override_dirname:
         exclude_keys: [resume, tracking.uri, tracking.experiment, hydra.sweep.dir]
   run:
-    dir: outputs/${now:%Y-%m-%d}/${now:%H-%M-%S}_${hydra.runtime.choices.algo}_${hydra.runtime.choices.domain}_s${seed}
+    # pid: two identical launches in the same second still get folders of their own
+    dir: outputs/${now:%Y-%m-%d}/${now:%H-%M-%S}_${hydra.runtime.choices.algo}_${hydra.runtime.choices.domain}_s${seed}_p${sasgen.pid:}
   sweep:
-    dir: multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
+    dir: multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}_p${sasgen.pid:}
     subdir: ${hydra.job.num}_${hydra.job.override_dirname}

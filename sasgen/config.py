@@ -9,7 +9,12 @@ from __future__ import annotations
 
 import dataclasses
 import enum
+import json
+import math
+import socket
+from pathlib import Path
 from typing import Any, List
+from urllib.parse import urlparse
 
 from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING
@@ -178,6 +183,9 @@ class EvalConfig:
     chunk_size: int = 16  # solutions per task
     timeout_s: float = 60.0  # per-scenario wall-clock limit
     dashboard: bool = False
+    # Interface of the servers sasgen starts (LocalCluster scheduler, workers, dashboard);
+    # loopback unless configured otherwise.
+    host: str = "127.0.0.1"
 
 
 @dataclasses.dataclass
@@ -188,7 +196,6 @@ class TrackingConfig:
     uri: str = "sqlite:///mlflow.db"
     experiment: str = "sasgen"
     run_name: str | None = None
-    heatmap_every: int = 0  # also log a heatmap every k iterations (0 = only at the end)
 
 
 @dataclasses.dataclass
@@ -213,6 +220,13 @@ class Config:
 
 def register_configs() -> None:
     """Registers the schemas in Hydra's ConfigStore (called before composition)."""
+    import os
+
+    from omegaconf import OmegaConf
+
+    # ${sasgen.pid:} in conf/config.yaml's run / sweep folders: unique per launching process.
+    if not OmegaConf.has_resolver("sasgen.pid"):
+        OmegaConf.register_new_resolver("sasgen.pid", lambda: os.getpid())
     cs = ConfigStore.instance()
     cs.store(name="config_schema", node=Config)
     cs.store(group="domain", name="domain_schema", node=DomainConfig)
@@ -278,8 +292,13 @@ def _check_surrogate(sur: Any) -> None:
         _require(int(inf.get("max_batch", 1)) > 0, "surrogate.inference.max_batch", "must be > 0")
 
 
-def validate(cfg: Any) -> None:
-    """Checks every value before any work starts (issue: bad input fails fast, key named).
+def validate(cfg: Any, *, check_services: bool = False) -> None:
+    """Checks every value before any work starts: bad input fails fast, with the key named.
+
+    Args:
+        cfg: The composed config.
+        check_services: Also check that the tracking server and the Dask scheduler answer,
+            within a few seconds each (``run`` does, before it creates anything).
 
     Raises:
         ConfigError: naming the offending key and the allowed values.
@@ -327,7 +346,7 @@ def validate(cfg: Any) -> None:
     a = cfg.algo
     _require(a.num_emitters > 0, "algo.num_emitters", f"must be > 0, got {a.num_emitters}")
     _require(a.batch_size > 0, "algo.batch_size", f"must be > 0, got {a.batch_size}")
-    _require(a.ranker in ("imp", "2imp", "obj", "2obj", "rd", "2rd", "nov"), "algo.ranker",
+    _require(a.ranker in _PYRIBS_RANKERS, "algo.ranker",
              f"unknown ranker {a.ranker!r}")
     _require(a.selection_rule in ("mu", "filter"), "algo.selection_rule",
              f"must be one of ['mu', 'filter'], got {a.selection_rule!r}")
@@ -354,4 +373,129 @@ def validate(cfg: Any) -> None:
     _require(e.kind in ("local", "dask"), "eval.kind",
              f"must be one of ['local', 'dask'], got {e.kind!r}")
     _require(e.chunk_size > 0, "eval.chunk_size", "must be > 0")
-    _require(e.timeout_s >= 0, "eval.timeout_s", "must be >= 0 (0 disables the limit)")
+    _require(_finite(e.timeout_s) and e.timeout_s >= 0, "eval.timeout_s",
+             "must be >= 0 (0 disables the limit)")
+    _require(e.n_workers is None or e.n_workers >= 1, "eval.n_workers",
+             f"must be >= 1 or null (the CPUs the job has), got {e.n_workers}")
+    _require(bool(e.get("host")), "eval.host", "must name an interface, e.g. 127.0.0.1")
+    _check_more(cfg)
+    if check_services:
+        _check_services(cfg)
+
+
+_PYRIBS_RANKERS = ("imp", "2imp", "obj", "2obj", "rd", "2rd", "nov")
+_GRAD_OPTS = ("gradient_ascent", "adam")
+_TRACKING_SCHEMES = ("sqlite", "http", "https", "postgresql", "mysql", "mssql", "databricks")
+_SERVICE_TIMEOUT_S = 3.0
+
+
+def _finite(x: Any) -> bool:
+    try:
+        return math.isfinite(float(x))
+    except (TypeError, ValueError):
+        return False
+
+
+def _check_more(cfg: Any) -> None:
+    """Range checks of the values that used to fail late or silently."""
+    _require(int(cfg.seed) >= 0, "seed", f"must be >= 0, got {cfg.seed}")
+    d, a, t = cfg.domain, cfg.algo, cfg.tracking
+    _require(_finite(d.reg_coeff) and d.reg_coeff >= 0, "domain.reg_coeff",
+             f"must be a finite number >= 0, got {d.reg_coeff}")
+    _require(all(_finite(v) for v in d.x0), "domain.x0", "must be finite")
+    _require(all(_finite(v) for v in d.map_elites.x0), "domain.map_elites.x0", "must be finite")
+    _require(all(_finite(v) and v > 0 for v in d.map_elites.sigma), "domain.map_elites.sigma",
+             f"must be > 0, got {list(d.map_elites.sigma)}")
+    _require(_finite(d.sigma0), "domain.sigma0", f"must be finite, got {d.sigma0}")
+    if d.teleop is not None:
+        _require(d.teleop.num_waypoints == 5, "domain.teleop.num_waypoints",
+                 "teleop scenarios hold exactly 5 waypoint disturbances")
+        _require(all(_finite(v) for v in d.teleop.waypoint_start), "domain.teleop.waypoint_start",
+                 "must be finite")
+    if d.collab is not None and d.kind == DomainKind.collab:
+        c = d.collab
+        _require(_finite(c.human_vel_coeff) and c.human_vel_coeff > 0,
+                 "domain.collab.human_vel_coeff", f"must be > 0, got {c.human_vel_coeff}")
+        _require(_finite(c.softmax_temperature) and c.softmax_temperature > 0,
+                 "domain.collab.softmax_temperature", f"must be > 0, got {c.softmax_temperature}")
+        _require(c.collision_schedule in ("bounded", "every_tick"), "domain.collab.collision_schedule",
+                 f"must be one of ['bounded', 'every_tick'], got {c.collision_schedule!r}")
+        _require(c.human_penalty in ("reference", "single"), "domain.collab.human_penalty",
+                 f"must be one of ['reference', 'single'], got {c.human_penalty!r}")
+        _require(_finite(c.repair.time_limit_s) and c.repair.time_limit_s > 0,
+                 "domain.collab.repair.time_limit_s", f"must be > 0, got {c.repair.time_limit_s}")
+    if a.kind == AlgoKind.dsas:
+        _require(_finite(a.lr) and a.lr > 0, "algo.lr", f"must be > 0, got {a.lr}")
+        _require(a.grad_opt in _GRAD_OPTS, "algo.grad_opt",
+                 f"must be one of {list(_GRAD_OPTS)}, got {a.grad_opt!r}")
+    _require(bool(str(t.experiment).strip()), "tracking.experiment", "must not be empty")
+    _require(t.run_name is None or bool(str(t.run_name).strip()), "tracking.run_name",
+             "must not be empty (null = <algo>-<domain>-s<seed>)")
+    if t.enabled:
+        _check_tracking_uri(str(t.uri))
+    if cfg.resume:
+        run_dir = Path(str(cfg.resume))
+        _require(run_dir.is_dir(), "resume", f"no run directory {run_dir}")
+        _require((run_dir / "checkpoint.pkl").is_file(), "resume",
+                 f"{run_dir} has no checkpoint.pkl (was it started with checkpoint=false?)")
+
+
+def _check_tracking_uri(uri: str) -> None:
+    scheme = urlparse(uri).scheme.split("+")[0]
+    _require(scheme in _TRACKING_SCHEMES, "tracking.uri",
+             f"unsupported scheme {scheme or '(none)'!r} in {uri!r}; use sqlite:///mlflow.db, "
+             "http(s)://host:port or a database URI (file stores are not supported by MLflow 3)")
+    if scheme == "sqlite":
+        path = uri[len("sqlite:///"):] if uri.startswith("sqlite:///") else ""
+        if path and path != ":memory:":
+            parent = Path(path).expanduser().resolve().parent
+            _require(parent.is_dir(), "tracking.uri",
+                     f"the folder {parent} of the sqlite store does not exist (sasgen creates "
+                     "no folders outside the run's own)")
+
+
+def _reachable(host: str, port: int) -> str | None:
+    try:
+        with socket.create_connection((host, port), timeout=_SERVICE_TIMEOUT_S):
+            return None
+    except OSError as exc:
+        return f"{type(exc).__name__}: {exc}"
+
+
+def _host_port(address: str, key: str, default_port: int | None = None) -> tuple[str, int]:
+    parsed = urlparse(address if "://" in address else f"tcp://{address}")
+    _require(bool(parsed.hostname), key, f"{address!r} is not an address (e.g. tcp://host:8786)")
+    try:
+        port = parsed.port or default_port
+    except ValueError:
+        port = None
+    _require(port is not None, key, f"{address!r} has no port (e.g. tcp://host:8786)")
+    return parsed.hostname, int(port)
+
+
+def _check_services(cfg: Any) -> None:
+    """Reachability of the services a run talks to, each within a few seconds."""
+    t, e = cfg.tracking, cfg.eval
+    if t.enabled:
+        parsed = urlparse(str(t.uri))
+        if parsed.scheme in ("http", "https"):
+            host, port = _host_port(str(t.uri), "tracking.uri",
+                                    443 if parsed.scheme == "https" else 80)
+            err = _reachable(host, port)
+            _require(err is None, "tracking.uri", f"cannot reach the tracking server {host}:{port} "
+                     f"within {_SERVICE_TIMEOUT_S:g} s ({err})")
+    if e.kind == "dask":
+        address = e.address
+        if e.scheduler_file:
+            sf = Path(str(e.scheduler_file))
+            _require(sf.is_file(), "eval.scheduler_file", f"no scheduler file {sf}")
+            try:
+                address = json.loads(sf.read_text())["address"]
+            except (OSError, ValueError, KeyError) as exc:
+                _require(False, "eval.scheduler_file", f"{sf} is not a Dask scheduler file ({exc})")
+        if address:
+            key = "eval.scheduler_file" if e.scheduler_file else "eval.address"
+            host, port = _host_port(str(address), key)
+            err = _reachable(host, port)
+            _require(err is None, key, f"cannot reach the Dask scheduler {host}:{port} within "
+                     f"{_SERVICE_TIMEOUT_S:g} s ({err})")

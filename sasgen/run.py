@@ -10,6 +10,8 @@ import csv
 import dataclasses
 import logging
 import os
+import signal
+import threading
 import time
 from pathlib import Path
 from typing import Any
@@ -18,7 +20,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from sasgen.algorithms.base import SearchAlgorithm
 from sasgen.checkpoint import config_fingerprint, load_checkpoint, save_checkpoint
-from sasgen.config import AlgoKind, validate
+from sasgen.config import AlgoKind, ConfigError, validate
 from sasgen.domains import Domain, build_domain
 from sasgen.eval import build_evaluator
 from sasgen.threads import apply_threads, job_threads
@@ -123,6 +125,24 @@ def _write_artifacts(algo: SearchAlgorithm, cfg: DictConfig, output_dir: Path) -
     return out
 
 
+class _Terminated(KeyboardInterrupt):
+    """SIGTERM (e.g. ``kill``, a scheduler's stop): ends the run like Ctrl-C, run KILLED."""
+
+
+def _sigterm(signum: int, frame: Any) -> None:
+    raise _Terminated(f"signal {signum}")
+
+
+def _catch_sigterm() -> Any:
+    """Turns SIGTERM into :class:`_Terminated` while a run is going (main thread only, and only
+    where nobody else handles it, e.g. not under submitit); returns the previous handler."""
+    if threading.current_thread() is not threading.main_thread():
+        return None
+    if signal.getsignal(signal.SIGTERM) is not signal.SIG_DFL:
+        return None
+    return signal.signal(signal.SIGTERM, _sigterm)
+
+
 def run(
     cfg: DictConfig,
     *,
@@ -141,7 +161,7 @@ def run(
         launcher: The Hydra launcher config of a multirun job; sizes the job's thread pools
             (:mod:`sasgen.threads`).
     """
-    validate(cfg)
+    validate(cfg, check_services=True)
     threads, threads_source = job_threads(cfg.get("threads"), launcher=launcher)
     apply_threads(threads)
     fingerprint = config_fingerprint(cfg)
@@ -156,6 +176,12 @@ def run(
         run_id = state.get("run_id")
         log.info("resuming %s at iteration %d (%d evaluations done)", output_dir, algo.itr, algo.evals)
     else:
+        used = [n for n in ("checkpoint.pkl", "metrics.jsonl", "DONE") if (output_dir / n).exists()]
+        if used:
+            raise ConfigError(
+                f"invalid config: hydra.run.dir: {output_dir} already holds a run ({', '.join(used)}); "
+                "refusing to mix two runs in one folder (resume it with resume=<dir>, or choose "
+                "another folder)")
         algo = build_algorithm(cfg, domain)
     output_dir.mkdir(parents=True, exist_ok=True)
 
@@ -178,6 +204,7 @@ def run(
     metrics: dict[str, float] = {}
     checkpoint_s = 0.0
     status = "FAILED"
+    previous_sigterm = _catch_sigterm()
     try:
         with build_evaluator(cfg.eval, cfg.domain) as evaluator:
             while not algo.done:
@@ -210,6 +237,8 @@ def run(
         status = "KILLED"
         raise
     finally:
+        if previous_sigterm is not None:
+            signal.signal(signal.SIGTERM, previous_sigterm)
         progress.close()
         tracker.set_tags({"status": status.lower()})
         tracker.finish(status)

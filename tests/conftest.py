@@ -9,6 +9,13 @@ from support import compose_config
 
 os.environ.setdefault("MLFLOW_SQLALCHEMYSTORE_POOLCLASS", "NullPool")
 os.environ.setdefault("OMP_NUM_THREADS", "1")
+# Checkpoints are signed with a per-user key (sasgen/checkpoint.py); tests, and the runs they
+# start in subprocesses, use one of their own instead of the developer's.
+if "SASGEN_CHECKPOINT_KEY" not in os.environ:
+    import tempfile
+
+    os.environ["SASGEN_CHECKPOINT_KEY"] = os.path.join(tempfile.mkdtemp(prefix="sasgen-key-"),
+                                                       "checkpoint.key")
 
 
 @pytest.fixture(scope="session")

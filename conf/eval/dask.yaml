@@ -6,4 +6,5 @@ scheduler_file: null
 n_workers: null
 chunk_size: 16         # solutions per task (measured best on teleop: 16)
 timeout_s: 60.0
-dashboard: false
+dashboard: false       # true needs the dashboard extra (bokeh): pip install -e ".[dashboard]"
+host: 127.0.0.1        # interface of the LocalCluster's scheduler, workers and dashboard

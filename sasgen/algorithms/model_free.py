@@ -10,7 +10,7 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from ribs.emitters import EvolutionStrategyEmitter, GaussianEmitter
+from ribs.emitters import GaussianEmitter
 from ribs.schedulers import Scheduler
 
 from sasgen.algorithms.base import SearchAlgorithm
@@ -18,7 +18,7 @@ from sasgen.config import AlgoKind
 from sasgen.domains.base import Domain
 from sasgen.eval.base import Evaluator
 from sasgen.qd.archives import archive_metrics, make_scheduler_archive
-from sasgen.qd.emitters import UniformRandomEmitter
+from sasgen.qd.emitters import RestartSafeEvolutionStrategyEmitter, UniformRandomEmitter
 
 __all__ = ["ModelFreeSearch", "build_emitters"]
 
@@ -46,7 +46,7 @@ def build_emitters(
         ]
     if kind is AlgoKind.cma_mae:
         return [
-            EvolutionStrategyEmitter(
+            RestartSafeEvolutionStrategyEmitter(
                 archive,
                 x0=domain.x0,
                 sigma0=domain.sigma0,

@@ -53,5 +53,6 @@ def build_evaluator(eval_cfg: Any, domain_cfg: Any) -> Evaluator:
             chunk_size=int(eval_cfg.chunk_size),
             timeout_s=float(eval_cfg.timeout_s),
             dashboard=bool(eval_cfg.dashboard),
+            host=str(eval_cfg.get("host", "127.0.0.1")),
         )
     raise ValueError(f"eval.kind must be one of ['local', 'dask'], got {kind!r}")

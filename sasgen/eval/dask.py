@@ -8,9 +8,12 @@ overhead small; each solution carries its own seed, so results do not depend on 
 workers. The evaluation function lives in :mod:`sasgen.eval.worker`, which caches the domain
 (and its PyBullet world) per worker process.
 
-Faults: a worker that dies has its tasks re-run elsewhere by Dask (``allowed-failures``); a
-chunk still running after its time limit (``timeout_s`` per scenario times the chunk length)
-becomes failed results with reason ``timeout`` and the worker holding it is restarted.
+Faults: a worker that dies has its tasks re-run elsewhere by Dask (``allowed-failures``). A
+chunk that still fails (e.g. one scenario segfaults every worker it runs on: ``KilledWorker``)
+is split: its scenarios are re-run one task each, so only the faulty one becomes a failed
+result. A chunk still running after its time limit (``timeout_s`` per scenario times the chunk
+length) becomes failed results with reason ``timeout`` and the worker holding it is restarted.
+A LocalCluster's scheduler, workers and dashboard listen on ``host`` (loopback by default).
 """
 
 from __future__ import annotations
@@ -39,6 +42,10 @@ _QUIET = {
     "distributed.worker.profile.enabled": False,
     "distributed.admin.system-monitor.interval": "2s",
 }
+# A task that was running on 2 workers when they died is declared failed (KilledWorker) at
+# once, instead of after 4 deaths (Dask's default 3 allowed failures): a scenario that crashes
+# its process is found fast, and the chunks that died beside it are re-run one by one.
+_LOCAL = {"distributed.scheduler.allowed-failures": 1}
 
 
 def _worker_setup() -> None:
@@ -61,7 +68,9 @@ class DaskEvaluator(Evaluator):
         n_workers: LocalCluster workers (None: number of cores).
         chunk_size: Solutions per task.
         timeout_s: Per-scenario wall-clock limit (0 disables it).
-        dashboard: Start the LocalCluster dashboard on :8787 (needs bokeh).
+        dashboard: Start the LocalCluster dashboard on ``host:8787`` (needs bokeh: the
+            ``dashboard`` extra).
+        host: Interface the LocalCluster listens on (``127.0.0.1``: this machine only).
     """
 
     def __init__(
@@ -74,6 +83,7 @@ class DaskEvaluator(Evaluator):
         chunk_size: int = 4,
         timeout_s: float = 60.0,
         dashboard: bool = False,
+        host: str = "127.0.0.1",
     ) -> None:
         from distributed import Client, LocalCluster
 
@@ -85,16 +95,19 @@ class DaskEvaluator(Evaluator):
             self.client = Client(address=address, scheduler_file=scheduler_file)
         else:
             import dask
+            from dask.system import CPU_COUNT  # affinity / cgroup aware
 
-            with dask.config.set(_QUIET if not dashboard else {}):
+            with dask.config.set({**_LOCAL, **(_QUIET if not dashboard else {})}):
                 self._cluster = LocalCluster(
-                    n_workers=int(n_workers or os.cpu_count() or 1),
+                    n_workers=int(n_workers or CPU_COUNT or 1),
                     threads_per_worker=1,
                     processes=True,
-                    dashboard_address=":8787" if dashboard else None,
+                    host=host,
+                    dashboard_address=f"{host}:8787" if dashboard else None,
                 )
             self.client = Client(self._cluster)
         self.client.register_worker_callbacks(_worker_setup)
+        self._expected_workers = self.n_workers
 
     def warm_up(self, solutions: np.ndarray, seeds: np.ndarray) -> int:
         """Evaluates ``solutions`` once on EVERY worker, so that each builds its domain.
@@ -115,8 +128,6 @@ class DaskEvaluator(Evaluator):
     def evaluate(
         self, solutions: np.ndarray, seeds: np.ndarray, *, record: bool = False
     ) -> list[ScenarioResult]:
-        from distributed import wait
-
         solutions = np.asarray(solutions, dtype=np.float64)
         seeds = np.asarray(seeds)
         bounds = list(range(0, len(solutions), self._chunk))
@@ -130,10 +141,7 @@ class DaskEvaluator(Evaluator):
             # Chunks queue behind each other; allow every chunk its own limit.
             per_worker = -(-len(futures) // max(1, self.n_workers))
             limit = 1.5 * self._timeout_s * self._chunk * per_worker + 2.0
-        try:
-            wait(futures, timeout=limit)
-        except TimeoutError:
-            pass  # the futures still pending are handled below
+        self._wait(futures, limit)
         not_done = {f for f in futures if not f.done()}
         results: list[ScenarioResult] = []
         stuck_workers: set[str] = set()
@@ -149,8 +157,7 @@ class DaskEvaluator(Evaluator):
             try:
                 results.extend(fut.result())
             except Exception as exc:  # noqa: BLE001 - e.g. a worker killed too often
-                results.extend(ScenarioResult.failure(f"worker error: {exc!r}", scenario=s)
-                               for s in chunk)
+                results.extend(self._one_by_one(chunk, seeds[i : i + self._chunk], record, exc))
         if stuck_workers:
             log.warning("restarting hung Dask workers %s", sorted(stuck_workers))
             try:
@@ -158,6 +165,65 @@ class DaskEvaluator(Evaluator):
             except Exception as exc:  # noqa: BLE001
                 log.error("could not restart workers: %s", exc)
         return results
+
+    def _one_by_one(self, chunk: np.ndarray, seeds: np.ndarray, record: bool,
+                    exc: BaseException) -> list[ScenarioResult]:
+        """Re-runs a failed chunk one scenario at a time, so that only the scenario that kills
+        its worker (or raises past the domain's own handling) fails: a crash then takes down
+        no other scenario's worker."""
+        if len(chunk) == 1:
+            return [ScenarioResult.failure(f"worker error: {exc!r}", scenario=chunk[0])]
+        log.warning("a chunk of %d scenarios failed (%r); re-running them one by one",
+                    len(chunk), exc)
+        limit = 1.5 * self._timeout_s + 2.0 if self._timeout_s else None
+        out: list[ScenarioResult] = []
+        for j in range(len(chunk)):
+            fut = self.client.submit(evaluate_chunk, self._domain_cfg, chunk[j : j + 1],
+                                     seeds[j : j + 1], record, 0.0, pure=False)
+            self._wait([fut], limit)
+            if not fut.done():
+                fut.cancel()
+                out.append(ScenarioResult.failure(f"timeout: scenario ran past {limit:.0f} s",
+                                                  scenario=chunk[j]))
+                continue
+            try:
+                out.extend(fut.result())
+            except Exception as err:  # noqa: BLE001
+                out.append(ScenarioResult.failure(f"worker error: {err!r}", scenario=chunk[j]))
+        return out
+
+    def _wait(self, futures: list, limit: float | None, *, max_extensions: int = 5) -> None:
+        """Waits until every future is done, or ``limit`` seconds pass without a crash.
+
+        A crashed task restarts its worker process, which takes seconds on a loaded machine,
+        and a finished chunk whose result lived on the dead worker goes back to pending. That
+        delay is not the scenarios' own: while a future of the batch has failed or workers are
+        missing, the limit starts again (up to ``max_extensions`` times), so that only a
+        scenario that really hangs times out.
+        """
+        import time
+
+        from distributed import wait
+
+        deadline = None if limit is None else time.monotonic() + limit
+        extensions = 0
+        while True:
+            remaining = None if deadline is None else max(0.1, deadline - time.monotonic())
+            try:
+                wait(futures, timeout=remaining)
+            except TimeoutError:
+                pass
+            if all(f.done() for f in futures):
+                return
+            if deadline is None or time.monotonic() < deadline:
+                continue  # a done future went back to pending (its worker died): wait again
+            crashed = any(f.status == "error" for f in futures)
+            if extensions >= max_extensions or not (
+                    crashed or self.n_workers < self._expected_workers):
+                return  # the futures still pending are handled by the caller
+            extensions += 1
+            deadline = time.monotonic() + limit
+            log.warning("Dask workers crashed or are restarting; extending the time limit")
 
     def close(self) -> None:
         self.client.close()

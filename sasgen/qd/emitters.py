@@ -5,9 +5,40 @@ from __future__ import annotations
 from typing import Callable
 
 import numpy as np
-from ribs.emitters import EmitterBase, GradientArborescenceEmitter
+from ribs.emitters import EmitterBase, EvolutionStrategyEmitter, GradientArborescenceEmitter
 
-__all__ = ["UniformRandomEmitter", "CountingGradientArborescenceEmitter"]
+__all__ = [
+    "CountingGradientArborescenceEmitter",
+    "RestartSafeEvolutionStrategyEmitter",
+    "UniformRandomEmitter",
+]
+
+
+class RestartSafeEvolutionStrategyEmitter(EvolutionStrategyEmitter):
+    """pyribs' CMA-ES emitter that survives a restart while its archive is empty.
+
+    pyribs restarts an emitter from an elite drawn from the archive; when no solution has
+    entered the archive yet (every evaluation of the batch failed, or every objective was
+    below ``threshold_min``), that draw raises ``IndexError: No elements in archive``. This
+    emitter restarts from its ``x0`` instead, as at the start of the run, and counts the event
+    in :attr:`empty_archive_restarts` (README, "Deviations"). Everything else is pyribs'.
+    """
+
+    def __init__(self, archive, **kwargs) -> None:
+        super().__init__(archive, **kwargs)
+        self.empty_archive_restarts = 0
+
+    def tell(self, solution, objective, measures, add_info, **fields) -> None:
+        try:
+            super().tell(solution, objective, measures, add_info, **fields)
+        except IndexError:
+            if not self.archive.empty:
+                raise
+            # pyribs' restart, with x0 in place of an elite of the (empty) archive.
+            self._opt.reset(self._x0)
+            self._ranker.reset(self, self.archive)
+            self._restarts += 1
+            self.empty_archive_restarts += 1
 
 
 class UniformRandomEmitter(EmitterBase):

@@ -47,31 +47,14 @@ DatasetLoader = Callable[[str | os.PathLike], tuple[np.ndarray, np.ndarray]]
 def load_surrogate(path: str | os.PathLike, device: str = "cpu") -> Predictor:
     """Loads a run's final surrogate (``surrogate/model.pt``, written by ``SurrogateModel.save``).
 
-    The checkpoint carries the model layout (``solution_dim``, ``occupancy_channels``,
+    The file carries the model layout (``solution_dim``, ``occupancy_channels``,
     ``objective_norm``, ``seed``) and its ``config``, so the model is rebuilt from the file alone
-    and the weights restored with ``load_state_dict`` (``SurrogateModel.load`` is an instance
-    method of an already built model). A ``load`` classmethod, if the API grows one, is used
-    directly.
-
-    Raises:
-        ImportError: When :mod:`sasgen.surrogates` is not available.
+    and the weights restored with ``load_state_dict``. It is read with ``weights_only=True``:
+    a file downloaded from another run can hold tensors and plain values, never code.
     """
-    import inspect
+    from sasgen.surrogates import SurrogateModel
 
-    try:
-        from sasgen.surrogates import SurrogateModel
-    except ImportError:
-        from sasgen.surrogates.model import SurrogateModel
-
-    path = os.fspath(path)
-    if isinstance(inspect.getattr_static(SurrogateModel, "load", None), classmethod):
-        try:
-            return SurrogateModel.load(path, device=device)
-        except TypeError:  # a load() without a device argument
-            return SurrogateModel.load(path)
-    import torch
-
-    state = torch.load(path, map_location="cpu", weights_only=False)
+    state = load_model_file(path)
     model = SurrogateModel(
         solution_dim=int(state["solution_dim"]),
         occupancy_channels=int(state["occupancy_channels"]),
@@ -82,6 +65,13 @@ def load_surrogate(path: str | os.PathLike, device: str = "cpu") -> Predictor:
     )
     model.load_state_dict(state)
     return model
+
+
+def load_model_file(path: str | os.PathLike) -> dict:
+    """The state dict of a ``model.pt`` file, unpickled with ``weights_only=True``."""
+    import torch
+
+    return torch.load(os.fspath(path), map_location="cpu", weights_only=True)
 
 
 def _pick(source: Any, keys: Sequence[str]) -> np.ndarray | None:

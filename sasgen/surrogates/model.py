@@ -607,7 +607,7 @@ class SurrogateModel:
 
     def load(self, path: str | os.PathLike) -> SurrogateModel:
         """Loads a file written by :meth:`save` into this model; returns self."""
-        state = torch.load(os.fspath(path), map_location=self.device, weights_only=False)
+        state = torch.load(os.fspath(path), map_location=self.device, weights_only=True)
         self.load_state_dict(state)
         return self
 

@@ -58,6 +58,53 @@ def _sqlite_init_lock(uri: str):
             fcntl.flock(f, fcntl.LOCK_UN)
 
 
+def _process_tags() -> dict[str, str]:
+    import socket
+
+    return {"sasgen.host": socket.gethostname(), "sasgen.pid": str(os.getpid())}
+
+
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def _mark_stale_runs(client, experiment: str) -> int:
+    """Marks RUNNING runs of ``experiment`` whose process (on this host) is gone as KILLED.
+
+    A run killed with SIGKILL, or by a segfault, cannot close its MLflow run; the next sasgen
+    run on the same store closes it (tag ``status=lost``). Runs of other hosts are left alone.
+    """
+    import socket
+
+    exp = client.get_experiment_by_name(experiment)
+    if exp is None:
+        return 0
+    host, marked = socket.gethostname(), 0
+    try:
+        running = client.search_runs([exp.experiment_id], "attributes.status = 'RUNNING'",
+                                     max_results=200)
+    except Exception:  # noqa: BLE001 - best effort
+        return 0
+    for run in running:
+        tags = run.data.tags
+        pid = tags.get("sasgen.pid", "")
+        if tags.get("sasgen.host") != host or not pid.isdigit() or _pid_alive(int(pid)):
+            continue
+        try:
+            _retry(client.set_tag, run.info.run_id, "status", "lost")
+            _retry(client.set_terminated, run.info.run_id, status="KILLED")
+            marked += 1
+        except Exception:  # noqa: BLE001
+            pass
+    return marked
+
+
 class MlflowSink(Sink):
     """Logs to one MLflow run through ``MlflowClient`` (no fluent global state).
 
@@ -86,9 +133,22 @@ class MlflowSink(Sink):
         with _sqlite_init_lock(uri):
             self.client = MlflowClient(tracking_uri=uri)
             self.client.search_experiments(max_results=1)  # creates / migrates the store
+        self.stale_marked = _mark_stale_runs(self.client, experiment)
         if run_id is not None:
+            from sasgen.config import ConfigError
+
             self.run_id = run_id
+            try:
+                _retry(self.client.get_run, run_id)
+            except Exception as exc:  # noqa: BLE001 - MLflow's "not found"
+                raise ConfigError(
+                    f"invalid config: tracking.uri: the checkpoint's MLflow run {run_id} is not "
+                    f"in {uri} (a relative sqlite path is relative to the launch directory); "
+                    "resume from the directory the run was started in, or pass its "
+                    "tracking.uri"
+                ) from exc
             _retry(self.client.update_run, run_id, status="RUNNING")
+            self.set_tags(_process_tags())
             return
         exp = self.client.get_experiment_by_name(experiment)
         if exp is None:
@@ -101,7 +161,7 @@ class MlflowSink(Sink):
                 exp_id = exp.experiment_id
         else:
             exp_id = exp.experiment_id
-        all_tags = dict(tags or {})
+        all_tags = {**_process_tags(), **(tags or {})}
         if parent_run_id:
             all_tags["mlflow.parentRunId"] = parent_run_id
         run = _retry(self.client.create_run, exp_id, run_name=run_name, tags=all_tags)

@@ -103,3 +103,35 @@ def test_metrics_and_artifacts_land_in_mlflow(tmp_path, mlflow_uri):
     assert {"archive", "heatmaps", "config", "failures", "metrics"} <= arts
     assert {f.path for f in client.list_artifacts(result.run_id, "archive")} >= {
         "archive/final_archive.parquet"}
+
+
+@pytest.mark.parametrize("algo", ["cma_mae", "map_elites", "random"])
+def test_an_iteration_where_every_evaluation_fails_is_survived(tmp_path, monkeypatch, algo):
+    """Every evaluation of the first two batches fails, so nothing enters the search archive
+    and CMA-MAE's emitters restart on an empty archive (pyribs raises IndexError there): the
+    failures are counted and written, a checkpoint exists, and the run goes on to its budget."""
+    from sasgen.checkpoint import CHECKPOINT_NAME
+    from sasgen.domains.teleop import TeleopDomain
+
+    original = TeleopDomain.simulate
+    batch = {"cma_mae": 8 * 5, "map_elites": 20, "random": 20}[algo]
+    calls = {"n": 0}
+
+    def failing_first(self, solution, *, seed, record=False):
+        calls["n"] += 1
+        if calls["n"] <= 2 * batch:
+            raise RuntimeError("injected failure")
+        return original(self, solution, seed=seed, record=record)
+
+    monkeypatch.setattr(TeleopDomain, "simulate", failing_first)
+    overrides = [f"algo={algo}", "domain=teleop", f"budget={3 * batch}", "seed=1"]
+    if algo != "map_elites":
+        overrides.append(f"algo.batch_size={batch // (8 if algo == 'cma_mae' else 1)}")
+    result, mem = _run(tmp_path, overrides)
+    a = result.algorithm
+    assert a.evals == 3 * batch and a.failed == 2 * batch
+    assert (result.output_dir / CHECKPOINT_NAME).exists()
+    assert len(pd.read_csv(result.output_dir / "failures.csv")) == 2 * batch
+    assert a.final_archive.stats.num_elites > 0  # the third batch was inserted
+    if algo == "cma_mae":
+        assert sum(e.empty_archive_restarts for e in a.scheduler.emitters) > 0

@@ -100,3 +100,68 @@ def test_dask_matches_local_and_survives_faults(tmp_path):
         again = ev.evaluate(sols, np.arange(4))
         assert [r.objective for r in again] == [r.objective for r in serial], [
             r.reason for r in again]
+
+
+def test_dask_segfault_fails_only_its_own_scenario():
+    """One scenario that segfaults every worker it runs on (KilledWorker) fails alone: the
+    other scenarios of its chunk are re-run one by one and keep their true results."""
+    cfg = compose_config(["domain=teleop"]).domain
+    rng = np.random.default_rng(0)
+    sols = np.column_stack([rng.uniform(0.53, 0.67, 6), rng.uniform(-0.07, 0.17, 6),
+                            rng.uniform(0.53, 0.67, 6), rng.uniform(-0.07, 0.17, 6),
+                            np.zeros((6, 5))])
+    sols[2, 0] = 0.6123  # the poisoned scenario
+    serial = SerialEvaluator(domain_cfg=cfg).evaluate(sols, np.arange(6))
+    with DaskEvaluator(domain_cfg=cfg, n_workers=2, chunk_size=3, timeout_s=20.0) as ev:
+        def poison():  # on every worker, also the ones started after a crash
+            import os
+            import signal
+
+            from sasgen.domains.teleop import TeleopDomain
+
+            original = TeleopDomain.simulate
+
+            def simulate(self, solution, *, seed, record=False):
+                if abs(solution[0] - 0.6123) < 1e-9:
+                    os.kill(os.getpid(), signal.SIGSEGV)
+                return original(self, solution, seed=seed, record=record)
+
+            if not getattr(TeleopDomain, "_poisoned", False):
+                TeleopDomain.simulate, TeleopDomain._poisoned = simulate, True
+
+        ev.client.register_worker_callbacks(poison)
+        results = ev.evaluate(sols, np.arange(6))
+    assert [r.ok for r in results] == [True, True, False, True, True, True], [r.reason for r in results]
+    assert "worker error" in results[2].reason
+    for i in (0, 1, 3, 4, 5):
+        assert results[i].objective == serial[i].objective
+
+
+def _listening(pids):
+    import psutil
+
+    out = []
+    for pid in pids:
+        try:
+            conns = psutil.Process(pid).net_connections(kind="inet")
+        except psutil.Error:
+            continue
+        out += [c.laddr.ip for c in conns if c.status == psutil.CONN_LISTEN]
+    return out
+
+
+def test_local_cluster_listens_on_loopback_only():
+    """The LocalCluster's scheduler and workers bind 127.0.0.1 unless eval.host says else."""
+    import os
+
+    import psutil
+
+    cfg = compose_config(["domain=teleop"]).domain
+    before = set(_listening([os.getpid()]))
+    with DaskEvaluator(domain_cfg=cfg, n_workers=1, chunk_size=2) as ev:
+        assert ev.client.scheduler.address.startswith("tcp://127.0.0.1:")
+        me = psutil.Process(os.getpid())
+        pids = [os.getpid()] + [c.pid for c in me.children(recursive=True)]
+        ips = [ip for ip in _listening(pids)]
+        new = [ip for ip in ips if ip not in before] or ips
+        assert new and all(ip == "127.0.0.1" for ip in new), ips

@@ -152,7 +152,7 @@ def test_save_load_round_trip(tmp_path):
     model.train(ds)
     back.train(ds)
     np.testing.assert_array_equal(model.predict(ds.inputs), back.predict(ds.inputs))
-    state = torch.load(path, weights_only=False)
+    state = torch.load(path, weights_only=True)
     assert {"occ_net", "occ_opt", "pred_net", "pred_opt", "generator", "config"} <= set(state)
     with pytest.raises(SurrogateError):
         make(channels=1).load(path)

@@ -1,0 +1,104 @@
+"""Bad input fails before any work, naming its key (issue: reliability probes).
+
+Each probe is composed through Hydra and validated as ``run`` does it (``check_services``:
+tracking server and Dask scheduler reachability, a few seconds each). ``run`` validates before
+it creates an MLflow run, a folder or an evaluator; the subprocess test checks the CLI side:
+one line, exit status 2, no traceback, no run in the store.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from hydra.errors import ConfigCompositionException
+from support import compose_config
+
+from sasgen.config import ConfigError, validate
+
+ROOT = Path(__file__).resolve().parents[1]
+
+PROBES = [
+    (["eval=dask", "eval.address=tcp://127.0.0.1:1"], "eval.address"),
+    (["eval=dask", "eval.address=notanaddress"], "eval.address"),
+    (["eval=dask", "eval.scheduler_file=/nonexistent/s.json"], "eval.scheduler_file"),
+    (["eval.n_workers=0"], "eval.n_workers"),
+    (["eval.timeout_s=-1"], "eval.timeout_s"),
+    (["eval.chunk_size=0"], "eval.chunk_size"),
+    (["domain.map_elites.sigma=[-0.01]"], "domain.map_elites.sigma"),
+    (["domain.reg_coeff=nan"], "domain.reg_coeff"),
+    (["domain.reg_coeff=-1"], "domain.reg_coeff"),
+    (["domain.x0=[0.6,0.05,0.6,0.05,0,0,0,0,nan]"], "domain.x0"),
+    (["domain.teleop.waypoint_start=[0.41]"], "domain.teleop.waypoint_start"),
+    (["domain.teleop.num_waypoints=4"], "domain.teleop.num_waypoints"),
+    (["domain=collab1", "domain.collab.human_vel_coeff=0"], "domain.collab.human_vel_coeff"),
+    (["domain=collab1", "domain.collab.collision_schedule=sometimes"],
+     "domain.collab.collision_schedule"),
+    (["domain=collab1", "domain.collab.repair.time_limit_s=0"], "domain.collab.repair.time_limit_s"),
+    (["algo=dsas", "algo.grad_opt=foo"], "algo.grad_opt"),
+    (["algo=dsas", "algo.lr=-1"], "algo.lr"),
+    (["algo=dsas", "algo.zero_parent=maybe"], "algo.zero_parent"),
+    (["algo=cma_mae", "algo.ranker=best"], "algo.ranker"),
+    (["algo=sas", "algo.inner_itrs=0"], "algo.inner_itrs"),
+    (["algo=sas", "surrogate.training.lr=0"], "surrogate.training.lr"),
+    (["algo=sas", "surrogate.training.min_steps=-3"], "surrogate.training.min_steps"),
+    (["seed=-1"], "seed"),
+    (["budget=-5"], "budget"),
+    (["threads=0"], "threads"),
+    (["device=tpu"], "device"),
+    (["tracking.uri=http://127.0.0.1:1"], "tracking.uri"),
+    (["tracking.uri=foo://bar"], "tracking.uri"),
+    (["tracking.uri=file:///tmp/mlruns"], "tracking.uri"),
+    (["tracking.uri=sqlite:////nonexistent/dir/x.db"], "tracking.uri"),
+    (["tracking.experiment=''"], "tracking.experiment"),
+    (["tracking.experiment=' '"], "tracking.experiment"),
+    (["resume=/nonexistent/run"], "resume"),
+]
+
+
+@pytest.mark.parametrize("overrides, key", PROBES, ids=[" ".join(p) for p, _ in PROBES])
+def test_probe_fails_early_naming_its_key(overrides, key):
+    cfg = compose_config(overrides)
+    with pytest.raises(ConfigError) as info:
+        validate(cfg, check_services=True)
+    assert f"invalid config: {key}:" in str(info.value)
+
+
+@pytest.mark.parametrize("override", ["tracking.heatmap_every=-1", "domain.teleop.user_command=z",
+                                      "algo.unknown_key=1"])
+def test_unknown_or_removed_keys_fail_at_composition(override):
+    with pytest.raises(ConfigCompositionException):
+        compose_config([override])
+
+
+def test_scheduler_file_of_an_unreachable_cluster(tmp_path):
+    sf = tmp_path / "s.json"
+    sf.write_text(json.dumps({"address": "tcp://127.0.0.1:1"}))
+    cfg = compose_config(["eval=dask", f"eval.scheduler_file={sf}"])
+    with pytest.raises(ConfigError, match="eval.scheduler_file: cannot reach"):
+        validate(cfg, check_services=True)
+    sf.write_text("{}")
+    with pytest.raises(ConfigError, match="not a Dask scheduler file"):
+        validate(cfg, check_services=True)
+
+
+def test_cli_prints_one_line_exits_2_and_creates_no_run(tmp_path):
+    from mlflow.tracking import MlflowClient
+
+    uri = f"sqlite:///{tmp_path}/mlflow.db"
+    MlflowClient(tracking_uri=uri).search_experiments()  # an existing, empty store
+    proc = subprocess.run(
+        [sys.executable, "-m", "sasgen", "algo=dsas", "algo.grad_opt=foo", f"tracking.uri={uri}",
+         f"hydra.run.dir={tmp_path / 'run'}"],
+        cwd=ROOT, capture_output=True, text=True, timeout=300,
+        env={k: v for k, v in os.environ.items() if k != "HYDRA_FULL_ERROR"})
+    assert proc.returncode == 2
+    assert "invalid config: algo.grad_opt:" in proc.stderr
+    assert "Traceback" not in proc.stderr
+    client = MlflowClient(tracking_uri=uri)
+    assert all(not client.search_runs([e.experiment_id]) for e in client.search_experiments())
+    assert not (tmp_path / "run" / "metrics.jsonl").exists()
