@@ -52,7 +52,8 @@ def synthetic_dataset(domain, n: int, rng: np.random.Generator):
     return ds
 
 
-def time_retrains(cfg, domain, sizes, epochs: int) -> tuple[float, float, dict[int, float]]:
+def time_retrains(cfg, domain, sizes, epochs: int, device: str = "cpu"
+                  ) -> tuple[float, float, dict[int, float]]:
     """Per-epoch retrain cost ``a + b·n`` (seconds, both networks) from real train() calls."""
     from sasgen.surrogates import SurrogateModel
 
@@ -64,7 +65,7 @@ def time_retrains(cfg, domain, sizes, epochs: int) -> tuple[float, float, dict[i
                                occupancy_channels=domain.occupancy_channels,
                                objective_norm=domain.objective_norm,
                                cfg={**cfg, "training": {**cfg["training"], "epochs": epochs}},
-                               device="cpu", seed=0)
+                               device=device, seed=0)
         model.train(synthetic_dataset(domain, 128, rng))  # warm-up (allocator, oneDNN)
         t0 = time.perf_counter()
         model.train(ds)
@@ -74,7 +75,7 @@ def time_retrains(cfg, domain, sizes, epochs: int) -> tuple[float, float, dict[i
     return float(a), float(b), per_epoch
 
 
-def time_inner(algo: str, domain_name: str, itrs: int) -> float:
+def time_inner(algo: str, domain_name: str, itrs: int, device: str = "cpu") -> float:
     """Seconds per inner iteration of the real SAS / DSAS loop (synthetic surrogate)."""
     from support import compose_config
 
@@ -83,11 +84,12 @@ def time_inner(algo: str, domain_name: str, itrs: int) -> float:
     from sasgen.qd.fast import single_blas_thread
     from sasgen.surrogates import SurrogateScorer
 
-    cfg = compose_config([f"algo={algo}", f"domain={domain_name}", "device=cpu",
+    cfg = compose_config([f"algo={algo}", f"domain={domain_name}", f"device={device}",
                           "surrogate.training.epochs=10"])
     domain = build_domain(cfg.domain)
     search = SurrogateAssistedSearch(domain=domain, algo_cfg=cfg.algo,
-                                     surrogate_cfg=cfg.surrogate, budget=BUDGET, seed=0)
+                                     surrogate_cfg=cfg.surrogate, budget=BUDGET, seed=0,
+                                     device=device)
     rng = np.random.default_rng(1)
     search.dataset = synthetic_dataset(domain, 256, rng)
     search.model.train(search.dataset)
@@ -124,6 +126,7 @@ def main() -> None:
     ap.add_argument("--sizes", default="1000,5000,10000")
     ap.add_argument("--inner-itrs", type=int, default=100)
     ap.add_argument("--evals", type=int, default=40)
+    ap.add_argument("--device", default="cpu", help="surrogate device: cpu | cuda")
     args = ap.parse_args()
 
     import torch
@@ -135,7 +138,8 @@ def main() -> None:
 
     torch.set_num_threads(args.threads)
     print(f"torch {torch.__version__}, {torch.get_num_threads()} thread(s), "
-          f"bf16 convolutions: {bf16_conv_supported('cpu')}; paper settings, float32")
+          f"bf16 convolutions: {bf16_conv_supported('cpu')}; surrogate on {args.device}; "
+          "paper settings, float32")
     sizes = [int(s) for s in args.sizes.split(",")]
     outer = -(-(BUDGET - INITIAL) // PER_ITR)
     rows = []
@@ -143,7 +147,7 @@ def main() -> None:
         cfg = compose_config(["algo=dsas", f"domain={name}", "device=cpu"])
         domain = build_domain(cfg.domain)
         sur = OmegaConf.to_container(cfg.surrogate, resolve=True)
-        a, b, per_epoch = time_retrains(sur, domain, sizes, args.epochs)
+        a, b, per_epoch = time_retrains(sur, domain, sizes, args.epochs, args.device)
         figures = ", ".join(f"{n:,}: {t:.2f} s" for n, t in per_epoch.items())
         print(f"\n== {name}: retrain per epoch (both nets) {figures}; fit {a:.3f} + {b * 1e3:.3f} ms·n")
         retrain = sum(EPOCHS * (a + b * PER_ITR * k) for k in range(1, outer + 1))
@@ -151,7 +155,7 @@ def main() -> None:
         evals = BUDGET * t_eval
         print(f"  evaluation {1e3 * t_eval:.1f} ms/scenario ({1 / t_eval:.1f}/s on one core)")
         for algo in ("dsas", "sas"):
-            t_it = time_inner(algo, name, args.inner_itrs)
+            t_it = time_inner(algo, name, args.inner_itrs, args.device)
             inner = outer * INNER * t_it
             total = retrain + inner + evals
             print(f"  {algo.upper():4s} inner loop {1 / t_it:6.1f} it/s")

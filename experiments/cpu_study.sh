@@ -8,7 +8,7 @@
 # table and the study table (experiments/cpu_study_table.py: mean ± SEM, n, wall time).
 #   experiments/cpu_study.sh                  # 3 seeds, candidate "cpu" (about 1.5 h on 2 cores)
 #   SMOKE=1 experiments/cpu_study.sh          # budget 300/200, 20 inner iterations, 1 seed
-#   CANDIDATES="cpu levers preset" SKIP_BASELINES=1 experiments/cpu_study.sh
+#   CANDIDATES="old_preset levers" SKIP_BASELINES=1 experiments/cpu_study.sh   # more settings
 # Jobs run two at a time (hydra/launcher=local_parallel, one thread each: sasgen/threads.py).
 source "$(dirname "$0")/_lib.sh"
 NAME=$(exp_name cpu-study)
@@ -21,15 +21,14 @@ if [[ $SMOKE == 1 ]]; then
 fi
 CANDIDATES=${CANDIDATES:-"cpu"}
 
-# candidate <name>: the overrides of a CPU setting, on top of experiment=cpu_preset's inner
-# loop (1,000 iterations), training (20 epochs) and bfloat16 inference.
+# candidate <name>: the overrides of a CPU setting on top of experiment=cpu_preset.
 candidate() {
   case $1 in
-    preset) echo "" ;;   # experiment=cpu_preset as it was before the study
-    levers) echo "surrogate.training.standardize_targets=true surrogate.training.min_steps=500" ;;
-    # the levers on a shorter inner loop and training (fits 30 min a run on 2 cores), with the
-    # DSAS zero-parent fix: at 500 inner iterations an emitter stuck at the origin is lost
-    cpu) echo "surrogate.training.standardize_targets=true surrogate.training.min_steps=300 algo.inner_itrs=500 surrogate.training.epochs=10 algo.zero_parent=skip" ;;
+    cpu) echo "" ;;   # the preset this study chose (conf/experiment/cpu_preset.yaml)
+    # the preset before the study: 1,000 inner iterations, 20 epochs, no levers, paper DSAS
+    old_preset) echo "algo.inner_itrs=1000 surrogate.training.epochs=20 surrogate.training.min_steps=0 surrogate.training.standardize_targets=false algo.zero_parent=keep" ;;
+    # the old preset with the two training levers
+    levers) echo "algo.inner_itrs=1000 surrogate.training.epochs=20 surrogate.training.min_steps=500 algo.zero_parent=keep" ;;
     *) echo "unknown candidate $1" >&2; exit 2 ;;
   esac
 }
