@@ -78,6 +78,22 @@ def _make_sinks(cfg: DictConfig, output_dir: Path, run_id: str | None) -> list[S
     return sinks
 
 
+def _replay_local_record(sink: Sink, cfg: DictConfig, output_dir: Path, itr: int) -> None:
+    """Fills a new MLflow run (its store lost the resumed run) from the local record: params,
+    tags and every metric row of ``metrics.jsonl`` up to the checkpoint's iteration."""
+    import json
+
+    sink.log_params(flatten(OmegaConf.to_container(cfg, resolve=True, enum_to_str=True)))
+    sink.set_tags({"output_dir": str(output_dir), "resumed_at_itr": str(itr)})
+    path = output_dir / "metrics.jsonl"
+    if path.exists():
+        for line in path.read_text().splitlines():
+            row = json.loads(line)
+            step = int(row.pop("step"))
+            if step <= itr:
+                sink.log_metrics({k: float(v) for k, v in row.items() if v is not None}, step)
+
+
 def _write_artifacts(algo: SearchAlgorithm, cfg: DictConfig, output_dir: Path) -> list[tuple[Path, str]]:
     """Writes the end-of-run artifacts and returns ``(path, artifact_dir)`` pairs."""
     from sasgen.viz import save_archive_heatmap
@@ -186,6 +202,9 @@ def run(
     output_dir.mkdir(parents=True, exist_ok=True)
 
     tracker = Tracker(_make_sinks(cfg, output_dir, run_id) + list(extra_sinks or []))
+    replaced = [s for s in tracker.sinks if getattr(s, "replaces", None)]
+    if replaced:
+        _replay_local_record(replaced[0], cfg, output_dir, algo.itr)
     if run_id is None:
         params = flatten(OmegaConf.to_container(cfg, resolve=True, enum_to_str=True))
         tracker.log_params(params)

@@ -3,10 +3,13 @@
 from __future__ import annotations
 
 import json
+import logging
 import math
 import os
 from pathlib import Path
 from typing import Any
+
+log = logging.getLogger("sasgen")
 
 __all__ = ["Sink", "Tracker", "MemorySink", "JsonlSink", "flatten"]
 
@@ -24,7 +27,14 @@ def flatten(d: dict, prefix: str = "") -> dict[str, Any]:
 
 
 class Sink:
-    """Receives what the tracker logs. Every method is optional."""
+    """Receives what the tracker logs. Every method is optional.
+
+    A ``remote`` sink (a tracking server or database) may fail during a run: the tracker then
+    logs the error once and goes on without it, since the run's local record (the JSONL sink,
+    the checkpoint, the artifacts in the run folder) keeps everything.
+    """
+
+    remote = False
 
     def log_params(self, params: dict[str, Any]) -> None: ...
 
@@ -91,32 +101,39 @@ class Tracker:
 
     def __init__(self, sinks: list[Sink] | None = None) -> None:
         self.sinks = list(sinks or [])
+        self.lost: list[Sink] = []  # remote sinks that failed and were dropped
+
+    def _each(self, method: str, *args: Any) -> None:
+        for s in list(self.sinks):
+            try:
+                getattr(s, method)(*args)
+            except Exception as exc:  # noqa: BLE001 - a remote store can fail in many ways
+                if not s.remote:
+                    raise
+                self.sinks.remove(s)
+                self.lost.append(s)
+                log.error("tracking: %s failed (%s: %s); the run goes on with its local record "
+                          "(metrics.jsonl, checkpoint, artifacts in the run folder); resume it "
+                          "to log to the store again", type(s).__name__, type(exc).__name__, exc)
 
     def log_params(self, params: dict[str, Any]) -> None:
-        for s in self.sinks:
-            s.log_params(params)
+        self._each("log_params", params)
 
     def set_tags(self, tags: dict[str, Any]) -> None:
-        tags = {k: str(v) for k, v in tags.items()}
-        for s in self.sinks:
-            s.set_tags(tags)
+        self._each("set_tags", {k: str(v) for k, v in tags.items()})
 
     def log_metrics(self, metrics: dict[str, float], *, step: int) -> None:
-        metrics = {k: float(v) for k, v in metrics.items()}
-        for s in self.sinks:
-            s.log_metrics(metrics, step)
+        self._each("log_metrics", {k: float(v) for k, v in metrics.items()}, step)
 
     def log_artifact(self, path: str | os.PathLike, artifact_path: str | None = None) -> None:
-        for s in self.sinks:
-            s.log_artifact(path, artifact_path)
+        self._each("log_artifact", path, artifact_path)
 
     def finish(self, status: str = "FINISHED") -> None:
-        for s in self.sinks:
-            s.finish(status)
+        self._each("finish", status)
 
     @property
     def run_id(self) -> str | None:
-        for s in self.sinks:
+        for s in self.sinks + self.lost:
             rid = getattr(s, "run_id", None)
             if rid:
                 return rid

@@ -117,6 +117,8 @@ class MlflowSink(Sink):
         tags: Tags of a new run.
     """
 
+    remote = True
+
     def __init__(
         self,
         *,
@@ -134,22 +136,25 @@ class MlflowSink(Sink):
             self.client = MlflowClient(tracking_uri=uri)
             self.client.search_experiments(max_results=1)  # creates / migrates the store
         self.stale_marked = _mark_stale_runs(self.client, experiment)
+        #: The run id a resumed run had, when the store no longer holds it (a new run was made).
+        self.replaces: str | None = None
         if run_id is not None:
-            from sasgen.config import ConfigError
-
-            self.run_id = run_id
             try:
                 _retry(self.client.get_run, run_id)
-            except Exception as exc:  # noqa: BLE001 - MLflow's "not found"
-                raise ConfigError(
-                    f"invalid config: tracking.uri: the checkpoint's MLflow run {run_id} is not "
-                    f"in {uri} (a relative sqlite path is relative to the launch directory); "
-                    "resume from the directory the run was started in, or pass its "
-                    "tracking.uri"
-                ) from exc
-            _retry(self.client.update_run, run_id, status="RUNNING")
-            self.set_tags(_process_tags())
-            return
+            except Exception:  # noqa: BLE001 - MLflow's "not found"
+                import logging
+
+                logging.getLogger("sasgen").warning(
+                    "tracking.uri: the checkpoint's MLflow run %s is not in %s (store lost, or a "
+                    "relative sqlite path opened from another launch directory); logging to a "
+                    "new run there, rebuilt from the run's local record", run_id, uri)
+                self.replaces = run_id
+                tags = {**(tags or {}), "sasgen.replaces_run": run_id}
+            else:
+                self.run_id = run_id
+                _retry(self.client.update_run, run_id, status="RUNNING")
+                self.set_tags(_process_tags())
+                return
         exp = self.client.get_experiment_by_name(experiment)
         if exp is None:
             try:

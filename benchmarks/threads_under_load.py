@@ -1,0 +1,87 @@
+"""Surrogate scoring on a loaded machine: torch's default pool vs the job's own thread count.
+
+    python benchmarks/threads_under_load.py [--load 1] [--rounds 5]
+
+Starts ``--load`` busy processes (pure-Python spin loops, like another job on the machine),
+then times ``SurrogateScorer.score`` at batch 296 (one SAS inner iteration) with 1 thread, with
+torch's default (all cores) and with the count sasgen picks for a job (``sasgen.threads``), in
+alternating rounds. Prints the best and median ms per call and the ratio to 1 thread.
+"""
+
+from __future__ import annotations
+
+import argparse
+import multiprocessing as mp
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+
+
+def _spin(stop) -> None:
+    x = 0
+    while not stop.is_set():
+        x += 1
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--load", type=int, default=1, help="busy processes beside the scorer")
+    ap.add_argument("--rounds", type=int, default=5)
+    ap.add_argument("--calls", type=int, default=20)
+    args = ap.parse_args()
+
+    import torch
+    from support import compose_config
+
+    from sasgen.algorithms.surrogate_assisted import SurrogateAssistedSearch
+    from sasgen.domains import build_domain
+    from sasgen.surrogates import SurrogateScorer
+    from sasgen.threads import available_cpus, job_threads
+
+    default = torch.get_num_threads()
+    cfg = compose_config(["algo=sas", "domain=teleop", "device=cpu"])
+    domain = build_domain(cfg.domain)
+    search = SurrogateAssistedSearch(domain=domain, algo_cfg=cfg.algo, surrogate_cfg=cfg.surrogate,
+                                     budget=10_000, seed=0)
+    scorer = SurrogateScorer(search.model, domain)
+    x = domain.sample_uniform(np.random.default_rng(0), 296)
+    # sasgen's pick for a job beside --load others on this machine: its share of the CPUs
+    share = max(1, available_cpus() // (1 + args.load))
+    picked, _ = job_threads(None, launcher={"_target_": "JoblibLauncher", "n_jobs": 1 + args.load})
+    variants = {"1 thread": 1, f"torch default ({default})": default,
+                f"sasgen job share ({picked})": picked}
+    stop = mp.Event()
+    procs = [mp.Process(target=_spin, args=(stop,), daemon=True) for _ in range(args.load)]
+    for p in procs:
+        p.start()
+    times: dict[str, list[float]] = {k: [] for k in variants}
+    try:
+        for n in variants.values():
+            torch.set_num_threads(n)
+            scorer.score(x)
+        for _ in range(args.rounds):
+            for label, n in variants.items():
+                torch.set_num_threads(n)
+                t0 = time.perf_counter()
+                for _ in range(args.calls):
+                    scorer.score(x)
+                times[label].append((time.perf_counter() - t0) / args.calls)
+    finally:
+        stop.set()
+        for p in procs:
+            p.join(timeout=5)
+    print(f"{available_cpus()} CPUs, {args.load} busy process(es) beside the scorer "
+          f"(share {share}); score(296), {args.rounds} rounds x {args.calls} calls")
+    base = min(times["1 thread"])
+    for label, ts in times.items():
+        print(f"  {label:28s} best {1e3 * min(ts):7.2f} ms  median {1e3 * statistics.median(ts):7.2f}"
+              f" ms  ({min(ts) / base:.2f}x the 1-thread time)")
+
+
+if __name__ == "__main__":
+    main()
