@@ -46,6 +46,17 @@ def full_function(scorer, raw):
     return np.concatenate([obj[:, None], meas], axis=1)
 
 
+def finite_difference_jacobian(scorer, raw, shape, h=1e-6):
+    """Central differences of :func:`full_function`, shape ``(B, 1 + measure_dim, d)``."""
+    fd = np.zeros(shape)
+    for j in range(raw.shape[1]):
+        plus, minus = raw.copy(), raw.copy()
+        plus[:, j] += h
+        minus[:, j] -= h
+        fd[:, :, j] = (full_function(scorer, plus) - full_function(scorer, minus)) / (2 * h)
+    return fd
+
+
 @pytest.mark.parametrize("domain", [TeleopLikeDomain(), CollabLikeDomain(9), CollabLikeDomain(11)])
 def test_score_values(domain):
     model = model_for(domain)
@@ -72,13 +83,7 @@ def test_jacobian_matches_finite_differences(domain):
     base = full_function(scorer, raw)
     np.testing.assert_allclose(obj, base[:, 0], atol=1e-10)
     np.testing.assert_allclose(meas, base[:, 1:], atol=1e-10)
-    h = 1e-6
-    fd = np.zeros_like(jac)
-    for j in range(domain.solution_dim):
-        plus, minus = raw.copy(), raw.copy()
-        plus[:, j] += h
-        minus[:, j] -= h
-        fd[:, :, j] = (full_function(scorer, plus) - full_function(scorer, minus)) / (2 * h)
+    fd = finite_difference_jacobian(scorer, raw, jac.shape)
     np.testing.assert_allclose(jac, fd, atol=1e-5, rtol=1e-4)
     if isinstance(domain, CollabLikeDomain):
         # The network never sees the dead entries; only reg depends on entry 0.
@@ -149,13 +154,7 @@ def test_jacobian_includes_the_target_standardization():
     obj, meas, jac, finite = scorer.score_with_jacobian(raw)
     base = full_function(scorer, raw)
     np.testing.assert_allclose(np.concatenate([obj[:, None], meas], axis=1), base, atol=1e-10)
-    h = 1e-6
-    fd = np.zeros_like(jac)
-    for j in range(domain.solution_dim):
-        plus, minus = raw.copy(), raw.copy()
-        plus[:, j] += h
-        minus[:, j] -= h
-        fd[:, :, j] = (full_function(scorer, plus) - full_function(scorer, minus)) / (2 * h)
+    fd = finite_difference_jacobian(scorer, raw, jac.shape)
     np.testing.assert_allclose(jac, fd, atol=1e-6, rtol=1e-4)
     # The measure rows are the raw network's rows times the scale.
     model.target_shift = model.target_scale = None
