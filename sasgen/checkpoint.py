@@ -29,7 +29,7 @@ from omegaconf import OmegaConf
 import sasgen
 
 __all__ = ["CheckpointError", "config_fingerprint", "save_checkpoint", "load_checkpoint",
-           "CHECKPOINT_NAME"]
+           "read_checkpoint", "CHECKPOINT_NAME"]
 
 CHECKPOINT_NAME = "checkpoint.pkl"
 FORMAT_VERSION = 2
@@ -100,7 +100,24 @@ def save_checkpoint(run_dir: str | os.PathLike, payload: dict) -> Path:
 
 
 def load_checkpoint(run_dir: str | os.PathLike, *, fingerprint: str) -> dict:
-    """Loads a checkpoint and refuses it if it is corrupt or was made by another config."""
+    """Loads a checkpoint and refuses it if it is corrupt, unsigned, of another version, or
+    was made by another config."""
+    data, path = _read(run_dir)
+    if data.get("fingerprint") != fingerprint:
+        raise CheckpointError(
+            f"checkpoint {path} was made with a different config (fingerprint "
+            f"{data.get('fingerprint')} != {fingerprint}); refusing to mix runs. Resume with the "
+            "same overrides as the original run."
+        )
+    return data
+
+
+def read_checkpoint(run_dir: str | os.PathLike) -> dict:
+    """A signed checkpoint's content without the config check (inspection, tests)."""
+    return _read(run_dir)[0]
+
+
+def _read(run_dir: str | os.PathLike) -> tuple[dict, Path]:
     path = Path(run_dir)
     if path.is_dir():
         path = path / CHECKPOINT_NAME
@@ -129,10 +146,4 @@ def load_checkpoint(run_dir: str | os.PathLike, *, fingerprint: str) -> dict:
         raise CheckpointError(
             f"checkpoint {path} was written by sasgen {data.get('sasgen_version')}, this is "
             f"{sasgen.__version__}; resume with the version that started the run")
-    if data.get("fingerprint") != fingerprint:
-        raise CheckpointError(
-            f"checkpoint {path} was made with a different config (fingerprint "
-            f"{data.get('fingerprint')} != {fingerprint}); refusing to mix runs. Resume with the "
-            "same overrides as the original run."
-        )
-    return data
+    return data, path

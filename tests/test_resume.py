@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import os
-import pickle
 import signal
 import subprocess
 import sys
@@ -14,7 +13,7 @@ import pandas as pd
 import pytest
 from support import compose_config
 
-from sasgen.checkpoint import CheckpointError, config_fingerprint, load_checkpoint
+from sasgen.checkpoint import CheckpointError, config_fingerprint, load_checkpoint, read_checkpoint
 from sasgen.run import run
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -28,8 +27,7 @@ def _archive_frame(archive):
 
 def _checkpoint_itr(run_dir: Path) -> int:
     try:
-        with open(run_dir / "checkpoint.pkl", "rb") as f:
-            return pickle.load(f)["algo"].itr
+        return read_checkpoint(run_dir)["algo"].itr
     except Exception:  # noqa: BLE001 - not written yet / being renamed
         return 0
 
@@ -46,7 +44,7 @@ def test_sigkill_then_resume_matches_uninterrupted(tmp_path, mlflow_uri):
     proc = subprocess.Popen([sys.executable, "-m", "sasgen", *common, f"hydra.run.dir={run_dir}"],
                             cwd=ROOT, env=env, stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL)
-    deadline = time.time() + 120
+    deadline = time.time() + 600  # generous: a loaded machine starts the subprocess slowly
     while _checkpoint_itr(run_dir) < 3 and time.time() < deadline and proc.poll() is None:
         time.sleep(0.05)
     assert proc.poll() is None, "run finished before it could be killed"
