@@ -29,14 +29,14 @@ DEFAULTS = {"experiment": "cpu-study", "tracking_uri": "sqlite:///mlflow.db",
 
 
 def _at_budget(client, run, budget: int) -> dict[str, float] | None:
-    evals = metric_history(client, run.run_id, "evals/total")
+    history = client.get_metric_history(run.run_id, "evals/total")
+    evals = {int(m.step): float(m.value) for m in sorted(history, key=lambda m: (m.step, m.timestamp))}
     steps = [s for s, v in sorted(evals.items()) if int(round(v)) <= budget]
     if not steps:
         return None
     step = steps[-1]
     qd = metric_history(client, run.run_id, "archive/qd_score")
     cov = metric_history(client, run.run_id, "archive/coverage")
-    history = client.get_metric_history(run.run_id, "evals/total")
     stamp = max(m.timestamp for m in history if m.step == step)
     start = client.get_run(run.run_id).info.start_time
     return {"qd": qd[step], "coverage": cov[step], "evals": evals[step],

@@ -338,8 +338,6 @@ def validate(cfg: Any, *, check_services: bool = False) -> None:
     if d.kind == DomainKind.teleop:
         _require(d.teleop is not None, "domain.teleop", "a teleop domain needs its teleop section")
         _require(d.teleop.max_time > 0, "domain.teleop.max_time", "must be > 0")
-        _require(len(d.teleop.waypoint_start) == 3, "domain.teleop.waypoint_start",
-                 f"must be [x, y, z], got {list(d.teleop.waypoint_start)}")
     else:
         _require(d.collab is not None, "domain.collab", "a collab domain needs its collab section")
         _require(d.collab.max_time > 0, "domain.collab.max_time", "must be > 0")
@@ -410,8 +408,9 @@ def _check_more(cfg: Any) -> None:
     if d.teleop is not None:
         _require(d.teleop.num_waypoints == 5, "domain.teleop.num_waypoints",
                  "teleop scenarios hold exactly 5 waypoint disturbances")
-        _require(all(_finite(v) for v in d.teleop.waypoint_start), "domain.teleop.waypoint_start",
-                 "must be finite")
+        start = list(d.teleop.waypoint_start)
+        _require(len(start) == 3 and all(_finite(v) for v in start),
+                 "domain.teleop.waypoint_start", f"must be finite [x, y, z], got {start}")
     if d.collab is not None and d.kind == DomainKind.collab:
         c = d.collab
         _require(_finite(c.human_vel_coeff) and c.human_vel_coeff > 0,

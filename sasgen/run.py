@@ -78,12 +78,17 @@ def _make_sinks(cfg: DictConfig, output_dir: Path, run_id: str | None) -> list[S
     return sinks
 
 
+def _params(cfg: DictConfig) -> dict:
+    """The run's MLflow params: the flattened, resolved config."""
+    return flatten(OmegaConf.to_container(cfg, resolve=True, enum_to_str=True))
+
+
 def _replay_local_record(sink: Sink, cfg: DictConfig, output_dir: Path, itr: int) -> None:
     """Fills a new MLflow run (its store lost the resumed run) from the local record: params,
     tags and every metric row of ``metrics.jsonl`` up to the checkpoint's iteration."""
     import json
 
-    sink.log_params(flatten(OmegaConf.to_container(cfg, resolve=True, enum_to_str=True)))
+    sink.log_params(_params(cfg))
     sink.set_tags({"output_dir": str(output_dir), "resumed_at_itr": str(itr)})
     path = output_dir / "metrics.jsonl"
     if path.exists():
@@ -206,8 +211,7 @@ def run(
     if replaced:
         _replay_local_record(replaced[0], cfg, output_dir, algo.itr)
     if run_id is None:
-        params = flatten(OmegaConf.to_container(cfg, resolve=True, enum_to_str=True))
-        tracker.log_params(params)
+        tracker.log_params(_params(cfg))
         tracker.set_tags({"output_dir": str(output_dir), "status": "running",
                           "threads": str(threads), "threads_source": threads_source,
                           **(tags or {})})
