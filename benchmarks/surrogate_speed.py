@@ -190,7 +190,7 @@ def real_domain(name: str):
     from sasgen.domains import build_domain
 
     register_configs()
-    with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
+    with initialize_config_dir(config_dir=str(ROOT / "sasgen" / "conf"), version_base="1.3"):
         cfg = compose(config_name="config", overrides=[f"domain={name}"])
     return build_domain(cfg.domain)
 

@@ -11,7 +11,7 @@ from omegaconf import DictConfig
 
 from sasgen.config import register_configs
 
-CONF_DIR = str(Path(__file__).resolve().parents[1] / "conf")
+CONF_DIR = str(Path(__file__).resolve().parent / "conf")
 
 register_configs()
 

@@ -37,7 +37,9 @@ _MAGIC = b"SASGEN-CHECKPOINT 2\n"
 KEY_ENV = "SASGEN_CHECKPOINT_KEY"
 
 # Keys that may differ between the original and the resumed invocation.
-_VOLATILE = ("resume", "progress", "tracking", "eval", "checkpoint")
+# Keys that may change between a run and its resume. ``device``: a checkpoint written on a GPU
+# resumes on a CPU and back (the surrogate is pickled device-free and moved on resume).
+_VOLATILE = ("resume", "progress", "tracking", "eval", "checkpoint", "device")
 
 
 class CheckpointError(RuntimeError):

@@ -172,6 +172,13 @@ class AlgoConfig:
     zero_parent: str = "keep"
 
 
+class Isolation(str, enum.Enum):
+    """Where ``eval=local`` runs scenarios (``eval.isolation``)."""
+
+    process = "process"  # one child process; a scenario that kills it is a counted failure
+    none = "none"  # this process; a segfault ends the run
+
+
 @dataclasses.dataclass
 class EvalConfig:
     """Where evaluations run (`ecosystem.md` §6)."""
@@ -186,6 +193,9 @@ class EvalConfig:
     # Interface of the servers sasgen starts (LocalCluster scheduler, workers, dashboard);
     # loopback unless configured otherwise.
     host: str = "127.0.0.1"
+    # eval=local only: evaluate in a child process, so that a crashing scenario is a counted
+    # failure (process), or in the run's own process (none)
+    isolation: Isolation = Isolation.process
 
 
 @dataclasses.dataclass

@@ -193,7 +193,7 @@ def run(
         output_dir = Path(str(cfg.resume))
         state = load_checkpoint(output_dir, fingerprint=fingerprint)
         algo: SearchAlgorithm = state["algo"]
-        algo.attach(domain)
+        algo.attach(domain, device=str(cfg.device))
         run_id = state.get("run_id")
         log.info("resuming %s at iteration %d (%d evaluations done)", output_dir, algo.itr, algo.evals)
     else:

@@ -77,8 +77,9 @@ class SearchAlgorithm(abc.ABC):
         state["domain"] = None
         return state
 
-    def attach(self, domain: Domain) -> None:
-        """Re-attaches the domain after unpickling a checkpoint."""
+    def attach(self, domain: Domain, *, device: str = "auto") -> None:
+        """Re-attaches the domain after unpickling a checkpoint (and, for the surrogate
+        methods, moves the surrogate to the resumed run's ``device``)."""
         self.domain = domain
 
     # ------------------------------------------------------------------ loop

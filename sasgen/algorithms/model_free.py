@@ -84,8 +84,8 @@ class ModelFreeSearch(SearchAlgorithm):
                                   algo_cfg=algo_cfg, seeds=seeds, me_cfg=me_cfg)
         self.scheduler = Scheduler(self.search_archive, emitters, add_mode="batch")
 
-    def attach(self, domain: Domain) -> None:
-        super().attach(domain)
+    def attach(self, domain: Domain, *, device: str = "auto") -> None:
+        super().attach(domain, device=device)
         for em in self.scheduler.emitters:
             if isinstance(em, UniformRandomEmitter):
                 em._sampler = domain.sample_uniform

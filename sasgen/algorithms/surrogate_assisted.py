@@ -113,6 +113,10 @@ class SurrogateAssistedSearch(SearchAlgorithm):
         self.totals = {"zero_parent": 0, "nonfinite_predictions": 0, "train_failures": 0,
                        "empty_archive_fallbacks": 0}
 
+    def attach(self, domain: Domain, *, device: str = "auto") -> None:
+        super().attach(domain, device=device)
+        self.model.to(device)
+
     # ------------------------------------------------------------------ outer loop
 
     def step(self, evaluator: Evaluator) -> dict[str, float]:

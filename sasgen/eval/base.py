@@ -41,7 +41,11 @@ def build_evaluator(eval_cfg: Any, domain_cfg: Any) -> Evaluator:
     if kind == "local":
         from sasgen.eval.local import SerialEvaluator
 
-        return SerialEvaluator(domain_cfg=domain_cfg, timeout_s=float(eval_cfg.timeout_s))
+        return SerialEvaluator(
+            domain_cfg=domain_cfg,
+            timeout_s=float(eval_cfg.timeout_s),
+            isolation=eval_cfg.get("isolation", "process"),
+        )
     if kind == "dask":
         from sasgen.eval.dask import DaskEvaluator
 

@@ -31,7 +31,7 @@ __all__ = [
 ]
 
 #: Defaults file of the report commands (one section per command).
-CONF_FILE = Path(__file__).resolve().parents[2] / "conf" / "report.yaml"
+CONF_FILE = Path(__file__).resolve().parents[1] / "conf" / "report.yaml"
 
 T = TypeVar("T")
 

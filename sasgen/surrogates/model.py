@@ -598,6 +598,49 @@ class SurrogateModel:
         self._eval()
         self.rebuild_fast()
 
+    def to(self, device: str | torch.device) -> SurrogateModel:
+        """Moves the networks, optimizer states and target scaling to ``device``; returns self.
+
+        Used when a checkpoint resumes on another device (``device=`` of the resumed run).
+        Parameters move in place, so the optimizers keep their references; their state
+        tensors follow (Adam's ``step`` counters stay on the CPU, as torch keeps them).
+        """
+        dev = resolve_device(device)
+        if dev == self.device:
+            return self
+        for net, opt in ((self.occ_net, self.occ_opt), (self.pred_net, self.pred_opt)):
+            if net is None:
+                continue
+            net.to(dev)
+            for slot in opt.state.values():
+                for key, value in slot.items():
+                    if torch.is_tensor(value) and key != "step":
+                        slot[key] = value.to(dev)
+        if self.target_scale is not None:
+            self.target_shift = self.target_shift.to(dev)
+            self.target_scale = self.target_scale.to(dev)
+        self.device = dev
+        self.conv_dtype = _conv_dtype(str(self.cfg["inference"]["dtype"]), dev)
+        self.rebuild_fast()
+        return self
+
+    def __getstate__(self) -> dict[str, Any]:
+        # Pickled (in checkpoints) as constructor arguments plus a CPU copy of the state, never
+        # as device tensors: a checkpoint written on a GPU unpickles on a CPU-only machine, and
+        # the resumed run then moves the model to its own device (:meth:`to`).
+        init = {"solution_dim": self.solution_dim, "occupancy_channels": self.occupancy_channels,
+                "objective_norm": self.objective_norm, "cfg": copy.deepcopy(self.cfg),
+                "seed": self.seed}
+        return {"init": init, "device": str(self.device),
+                "state": _to_cpu(self.state_dict(include_config=False))}
+
+    def __setstate__(self, data: dict[str, Any]) -> None:
+        device = data["device"]
+        if torch.device(device).type == "cuda" and not torch.cuda.is_available():
+            device = "cpu"  # written on a GPU; the resumed run moves it where it runs
+        self.__init__(**data["init"], device=device)
+        self.load_state_dict(data["state"])
+
     def save(self, path: str | os.PathLike) -> None:
         """Writes :meth:`state_dict` with ``torch.save`` (atomically: temporary file + rename)."""
         path = os.fspath(path)
@@ -610,6 +653,17 @@ class SurrogateModel:
         state = torch.load(os.fspath(path), map_location=self.device, weights_only=True)
         self.load_state_dict(state)
         return self
+
+
+def _to_cpu(value: Any) -> Any:
+    """``value`` with every tensor in it (nested dicts, lists, tuples) copied to the CPU."""
+    if torch.is_tensor(value):
+        return value.detach().cpu()
+    if isinstance(value, dict):
+        return {k: _to_cpu(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return type(value)(_to_cpu(v) for v in value)
+    return value
 
 
 class _EagerWrapper(nn.Module):

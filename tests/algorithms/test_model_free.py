@@ -73,7 +73,7 @@ def test_failed_evaluations_are_counted_and_kept_out(tmp_path, monkeypatch):
         return original(self, solution, seed=seed, record=record)
 
     monkeypatch.setattr(TeleopDomain, "simulate", flaky)
-    result, mem = _run(tmp_path, ["algo=random", "budget=100"])
+    result, mem = _run(tmp_path, ["algo=random", "budget=100", "eval.isolation=none"])
     algo = result.algorithm
     assert 20 < algo.failed < 80 and algo.evals == 100
     assert mem.series("evals/failed")[-1][1] == algo.failed
@@ -124,7 +124,8 @@ def test_an_iteration_where_every_evaluation_fails_is_survived(tmp_path, monkeyp
         return original(self, solution, seed=seed, record=record)
 
     monkeypatch.setattr(TeleopDomain, "simulate", failing_first)
-    overrides = [f"algo={algo}", "domain=teleop", f"budget={3 * batch}", "seed=1"]
+    overrides = [f"algo={algo}", "domain=teleop", f"budget={3 * batch}", "seed=1",
+                 "eval.isolation=none"]  # the fault is patched into this process
     if algo != "map_elites":
         overrides.append(f"algo.batch_size={batch // (8 if algo == 'cma_mae' else 1)}")
     result, mem = _run(tmp_path, overrides)

@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import functools
 import time
 
 import numpy as np
 import pandas as pd
 import pytest
+from fault_injection import poison_teleop
 from support import compose_config
 
 from sasgen.eval import SerialEvaluator
@@ -31,7 +33,7 @@ def test_serial_timeout_is_a_failure(teleop_cfg, monkeypatch):
     from sasgen.domains.teleop import TeleopDomain
 
     monkeypatch.setattr(TeleopDomain, "simulate", _hang)
-    ev = SerialEvaluator(domain_cfg=teleop_cfg, timeout_s=0.3)
+    ev = SerialEvaluator(domain_cfg=teleop_cfg, timeout_s=0.3, isolation="none")
     t0 = time.perf_counter()
     results = ev.evaluate(np.tile(np.array([0.6, 0.05, 0.55, 0.0, 0, 0, 0, 0, 0]), (2, 1)),
                           np.array([1, 2]))
@@ -97,6 +99,7 @@ def test_dask_matches_local_and_survives_faults(tmp_path):
         deadline = time.time() + 30
         while ev.n_workers < 2 and time.time() < deadline:
             time.sleep(0.2)
+        ev.warm_up(sols[:1], np.arange(1))  # the fresh workers build their domains first
         again = ev.evaluate(sols, np.arange(4))
         assert [r.objective for r in again] == [r.objective for r in serial], [
             r.reason for r in again]
@@ -106,35 +109,85 @@ def test_dask_segfault_fails_only_its_own_scenario():
     """One scenario that segfaults every worker it runs on (KilledWorker) fails alone: the
     other scenarios of its chunk are re-run one by one and keep their true results."""
     cfg = compose_config(["domain=teleop"]).domain
-    rng = np.random.default_rng(0)
-    sols = np.column_stack([rng.uniform(0.53, 0.67, 6), rng.uniform(-0.07, 0.17, 6),
-                            rng.uniform(0.53, 0.67, 6), rng.uniform(-0.07, 0.17, 6),
-                            np.zeros((6, 5))])
-    sols[2, 0] = 0.6123  # the poisoned scenario
-    serial = SerialEvaluator(domain_cfg=cfg).evaluate(sols, np.arange(6))
+    sols = _six_scenarios()
+    serial = SerialEvaluator(domain_cfg=cfg, isolation="none").evaluate(sols, np.arange(6))
     with DaskEvaluator(domain_cfg=cfg, n_workers=2, chunk_size=3, timeout_s=20.0) as ev:
-        def poison():  # on every worker, also the ones started after a crash
-            import os
-            import signal
-
-            from sasgen.domains.teleop import TeleopDomain
-
-            original = TeleopDomain.simulate
-
-            def simulate(self, solution, *, seed, record=False):
-                if abs(solution[0] - 0.6123) < 1e-9:
-                    os.kill(os.getpid(), signal.SIGSEGV)
-                return original(self, solution, seed=seed, record=record)
-
-            if not getattr(TeleopDomain, "_poisoned", False):
-                TeleopDomain.simulate, TeleopDomain._poisoned = simulate, True
-
-        ev.client.register_worker_callbacks(poison)
+        # on every worker, also the ones started after a crash
+        ev.client.register_worker_callbacks(functools.partial(poison_teleop, "segfault", 0.6123))
         results = ev.evaluate(sols, np.arange(6))
     assert [r.ok for r in results] == [True, True, False, True, True, True], [r.reason for r in results]
     assert "worker error" in results[2].reason
     for i in (0, 1, 3, 4, 5):
         assert results[i].objective == serial[i].objective
+
+
+def _six_scenarios():
+    rng = np.random.default_rng(0)
+    sols = np.column_stack([rng.uniform(0.53, 0.67, 6), rng.uniform(-0.07, 0.17, 6),
+                            rng.uniform(0.53, 0.67, 6), rng.uniform(-0.07, 0.17, 6),
+                            np.zeros((6, 5))])
+    sols[2, 0] = 0.6123  # the poisoned scenario
+    return sols
+
+
+def test_local_segfault_fails_only_its_own_scenario(teleop_cfg):
+    """eval=local (isolation=process): a scenario that segfaults the simulator process is a
+    counted failure; the other scenarios of its batch keep their true results, and the
+    evaluator goes on evaluating in a fresh process."""
+    sols = _six_scenarios()
+    inproc = SerialEvaluator(domain_cfg=teleop_cfg, isolation="none").evaluate(sols, np.arange(6))
+    with SerialEvaluator(domain_cfg=teleop_cfg, isolation="process",
+                         initializer=functools.partial(poison_teleop, "segfault", 0.6123)) as ev:
+        results = ev.evaluate(sols, np.arange(6))
+        assert [r.ok for r in results] == [True, True, False, True, True, True], [
+            r.reason for r in results]
+        assert results[2].reason.startswith("crash") and ev.crashes == 1
+        for i in (0, 1, 3, 4, 5):
+            assert results[i].objective == inproc[i].objective
+            assert np.array_equal(results[i].measures, inproc[i].measures)
+        healthy = np.delete(sols, 2, axis=0)
+        again = ev.evaluate(healthy, np.arange(5))
+        assert [r.objective for r in again] == [r.objective for r in
+                                                SerialEvaluator(domain_cfg=teleop_cfg,
+                                                                isolation="none").evaluate(
+                                                    healthy, np.arange(5))]
+        assert ev.crashes == 1
+
+
+def test_local_process_timeout_is_a_failure(teleop_cfg):
+    """The per-scenario limit also holds in the child process; the batch's others are kept."""
+    sols = _six_scenarios()[:4]
+    with SerialEvaluator(domain_cfg=teleop_cfg, timeout_s=0.5,
+                         initializer=functools.partial(poison_teleop, "hang", 0.6123)) as ev:
+        t0 = time.perf_counter()
+        results = ev.evaluate(sols, np.arange(4))
+    assert time.perf_counter() - t0 < 30
+    assert [r.ok for r in results] == [True, True, False, True]
+    assert results[2].reason.startswith("timeout") and ev.crashes == 0
+
+
+def test_local_segfault_in_a_run_is_counted(tmp_path, monkeypatch):
+    """A whole run on eval=local survives segfaulting scenarios: each is counted in
+    failures.csv and kept out of the archive, and the run finishes its budget."""
+    import sasgen.eval.local as L
+
+    original = L.SerialEvaluator.__init__
+    band = (0.60, 0.015)  # goal-1 x in [0.600, 0.615]: 3 of the 30 scenarios of seed 3
+
+    def init(self, **kw):
+        kw.setdefault("initializer", functools.partial(poison_teleop, "segfault", *band))
+        original(self, **kw)
+
+    monkeypatch.setattr(L.SerialEvaluator, "__init__", init)
+    cfg = compose_config(["algo=random", "budget=30", "algo.batch_size=10", "seed=3",
+                          "progress=false", "tracking.enabled=false"])
+    result = run(cfg, output_dir=tmp_path / "run")
+    a = result.algorithm
+    failures = pd.read_csv(result.output_dir / "failures.csv")
+    assert a.evals == 30 and a.failed == len(failures) == 3
+    assert failures["reason"].str.startswith("crash").all()
+    x = a.final_archive.data("solution")[:, 0]
+    assert len(x) > 0 and not np.any((x >= band[0]) & (x <= band[0] + band[1]))
 
 
 def _listening(pids):

@@ -14,7 +14,7 @@ from sasgen.config import register_configs
 os.environ.setdefault("MLFLOW_SQLALCHEMYSTORE_POOLCLASS", "NullPool")
 os.environ.setdefault("MLFLOW_ENABLE_ARTIFACTS_PROGRESS_BAR", "false")
 
-CONF_DIR = str(Path(__file__).resolve().parents[2] / "conf")
+CONF_DIR = str(Path(__file__).resolve().parents[2] / "sasgen" / "conf")
 register_configs()
 
 #: The report experiment: random and CMA-MAE on teleop, seeds 1 and 2, 40 evaluations.

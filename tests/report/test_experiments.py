@@ -41,7 +41,7 @@ def _compose(overrides):
 
 def test_every_experiment_config_is_covered():
     # every paper study is covered; cpu_preset is a speed preset, not a study
-    found = {p.stem for p in (ROOT / "conf" / "experiment").glob("*.yaml")}
+    found = {p.stem for p in (ROOT / "sasgen" / "conf" / "experiment").glob("*.yaml")}
     assert found - {"cpu_preset"} == set(PAPER)
 
 
@@ -51,7 +51,7 @@ def test_experiment_composes_with_the_paper_sweep(name):
     cfg = _compose([f"experiment={name}"])
     params = OmegaConf.to_container(cfg.hydra.sweeper.params)
     assert params == {"algo": algos, "domain": domains, "seed": seeds, **extra}
-    own = OmegaConf.load(ROOT / "conf" / "experiment" / f"{name}.yaml")
+    own = OmegaConf.load(ROOT / "sasgen" / "conf" / "experiment" / f"{name}.yaml")
     assert own.tracking.experiment == mlflow_exp
     # Every job of the sweep composes and validates.
     for algo in algos.split(","):

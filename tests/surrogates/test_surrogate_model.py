@@ -158,6 +158,39 @@ def test_save_load_round_trip(tmp_path):
         make(channels=1).load(path)
 
 
+def test_pickle_is_device_free_and_resumes_identically():
+    """In a checkpoint the model pickles as constructor arguments plus CPU tensors (so a file
+    written on a GPU opens on a CPU-only machine); unpickled, it predicts and trains on
+    exactly like the original, including optimizer and shuffling-generator states."""
+    import pickle
+
+    ds = dataset(n=40, channels=2)
+    model = make(channels=2, cfg={"training": {"epochs": 3, "batch_size": 16,
+                                               "standardize_targets": True}})
+    model.train(ds)
+    state = model.__getstate__()
+    tensors = []
+
+    def walk(v):
+        if torch.is_tensor(v):
+            tensors.append(v)
+        elif isinstance(v, dict):
+            [walk(x) for x in v.values()]
+        elif isinstance(v, (list, tuple)):
+            [walk(x) for x in v]
+
+    walk(state)
+    assert tensors and all(t.device.type == "cpu" for t in tensors)
+    assert not any(isinstance(v, torch.nn.Module) for v in state.values())
+    back = pickle.loads(pickle.dumps(model))
+    assert back.to("cpu") is back and back.device.type == "cpu"
+    np.testing.assert_array_equal(model.predict(ds.inputs), back.predict(ds.inputs))
+    a, b = model.train(ds), back.train(ds)
+    a.pop("time_s"), b.pop("time_s")
+    assert a == b  # the same loss curve
+    np.testing.assert_array_equal(model.predict(ds.inputs), back.predict(ds.inputs))
+
+
 def test_device_handling():
     if not torch.cuda.is_available():
         with pytest.raises(SurrogateError, match="CUDA is not available"):

@@ -1,3 +1,0 @@
-# Serial, in-process evaluation.
-kind: local
-timeout_s: 60.0
