@@ -13,6 +13,7 @@ report:
   heatmap_run: first_seed   # first_seed | best (highest final QD-score)
   heatmap_scale: range      # range (the domain's objective_range) | data (min/max of the plotted archives)
   alpha: 0.05
+  pool_budgets: false       # true: average runs of different budgets in one group (with a warning)
   log_to_mlflow: true
 surrogate_table:
   tracking_uri: sqlite:///mlflow.db

@@ -4,6 +4,12 @@ The robot is the packaged MICO URDF set to each recorded joint configuration (tr
 ``robot_q`` or ``q``, shape ``(T, 6)``); tables are boxes, goals cubes, the human hand a sphere.
 Without recorded joint configurations the arm stays at its start configuration and an
 end-effector marker follows ``robot_ee`` instead.
+
+The camera keeps the domain's viewing direction (:meth:`Camera.for_kind`) and is moved back
+until the whole arm, over every rendered frame (the links' bounding boxes), the goals, the
+end-effector path and the human hand project inside the image, clear of the text lines at the
+top and bottom (:func:`fit_camera`). Each goal cube carries its label (``G1 (user goal)``, ...)
+drawn at its projected position.
 """
 
 from __future__ import annotations
@@ -23,9 +29,24 @@ from sasgen.report.layout import (
     SIDE_TABLE,
     WAYPOINT_RADIUS,
     WORKSPACE_PLATES,
+    goal_labels_for,
 )
 
-__all__ = ["Camera", "SceneRenderer", "frame_ticks", "joint_trajectory", "render_gif"]
+__all__ = [
+    "Camera",
+    "SceneRenderer",
+    "fit_camera",
+    "frame_ticks",
+    "joint_trajectory",
+    "project_points",
+    "render_gif",
+    "scene_points",
+]
+
+#: Pixels kept free for the text lines at the top (time, states) and bottom (caption).
+TEXT_BAND = 18
+#: Pixels kept free at the left and right edges.
+SIDE_MARGIN = 6
 
 #: Trajectory keys holding per-tick arm joint configurations, in order of preference.
 JOINT_KEYS = ("robot_q", "q")
@@ -58,6 +79,104 @@ class Camera:
         if kind == "teleop":
             return cls(target=(0.52, 0.12, 0.9), distance=1.0, yaw=125.0, pitch=-45.0)
         return cls(target=(0.45, 0.3, 0.86), distance=1.7, yaw=125.0, pitch=-55.0)
+
+    #: Near and far clipping planes of the projection.
+    near: float = 0.05
+    far: float = 10.0
+
+    def matrices(self, *, width: int, height: int) -> tuple[list[float], list[float]]:
+        """PyBullet's ``(view, projection)`` matrices (column-major 4 x 4 as 16 floats)."""
+        import pybullet as p
+
+        view = p.computeViewMatrixFromYawPitchRoll(
+            cameraTargetPosition=list(self.target), distance=self.distance, yaw=self.yaw,
+            pitch=self.pitch, roll=0.0, upAxisIndex=2)
+        proj = p.computeProjectionMatrixFOV(fov=self.fov, aspect=width / height,
+                                            nearVal=self.near, farVal=self.far)
+        return list(view), list(proj)
+
+
+def project_points(camera: Camera, points: np.ndarray, *, width: int,
+                   height: int) -> tuple[np.ndarray, np.ndarray]:
+    """Pixel coordinates of world points in a ``width`` x ``height`` image of ``camera``.
+
+    Args:
+        camera: The camera.
+        points: ``(N, 3)`` world points.
+        width: Image width.
+        height: Image height.
+
+    Returns:
+        ``(uv, in_front)``: ``(N, 2)`` pixel columns and rows (row 0 at the top) and whether each
+        point lies in front of the camera.
+    """
+    view, proj = camera.matrices(width=width, height=height)
+    m = np.asarray(proj, dtype=np.float64).reshape(4, 4).T @ \
+        np.asarray(view, dtype=np.float64).reshape(4, 4).T
+    pts = np.atleast_2d(np.asarray(points, dtype=np.float64))
+    clip = np.column_stack([pts, np.ones(len(pts))]) @ m.T
+    w = clip[:, 3]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ndc = clip[:, :2] / w[:, None]
+    uv = np.column_stack([(ndc[:, 0] + 1.0) * 0.5 * width, (1.0 - ndc[:, 1]) * 0.5 * height])
+    return uv, w > camera.near
+
+
+def _inside(camera: Camera, points: np.ndarray, width: int, height: int) -> bool:
+    uv, front = project_points(camera, points, width=width, height=height)
+    return bool(front.all()
+                and (uv[:, 0] >= SIDE_MARGIN).all() and (uv[:, 0] <= width - SIDE_MARGIN).all()
+                and (uv[:, 1] >= TEXT_BAND).all() and (uv[:, 1] <= height - TEXT_BAND).all())
+
+
+def fit_camera(camera: Camera, points: np.ndarray, *, width: int, height: int) -> Camera:
+    """``camera``'s viewing direction aimed at the centre of ``points``, at the smallest
+    distance (to 1 mm) at which every point projects inside the image, clear of the text bands.
+
+    Args:
+        camera: Gives yaw, pitch and field of view.
+        points: ``(N, 3)`` world points that must be visible.
+        width: Image width.
+        height: Image height.
+
+    Raises:
+        ValueError: When ``points`` is empty or the image leaves no room for the scene.
+    """
+    pts = np.atleast_2d(np.asarray(points, dtype=np.float64))
+    if pts.size == 0:
+        raise ValueError("fit_camera needs at least one point")
+    if height <= 2 * TEXT_BAND + 4 or width <= 2 * SIDE_MARGIN + 4:
+        raise ValueError(f"a {width} x {height} image leaves no room for the scene")
+    center = (pts.min(axis=0) + pts.max(axis=0)) / 2.0
+    cam = _fit_distance(dataclasses.replace(camera, target=tuple(float(v) for v in center)),
+                        pts, width, height)
+    # Perspective moves the projected box off centre: re-centre it in the image and refit.
+    for _ in range(3):
+        uv, _ = project_points(cam, pts, width=width, height=height)
+        du = (uv[:, 0].min() + uv[:, 0].max()) / 2.0 - width / 2.0
+        dv = (uv[:, 1].min() + uv[:, 1].max()) / 2.0 - height / 2.0
+        view, _ = cam.matrices(width=width, height=height)
+        rows = np.asarray(view, dtype=np.float64).reshape(4, 4).T
+        metres = 2.0 * cam.distance * np.tan(np.radians(cam.fov) / 2.0) / height
+        target = np.asarray(cam.target) + metres * (du * rows[0, :3] - dv * rows[1, :3])
+        cam = _fit_distance(dataclasses.replace(cam, target=tuple(float(v) for v in target)),
+                            pts, width, height)
+    return cam
+
+
+def _fit_distance(base: Camera, pts: np.ndarray, width: int, height: int) -> Camera:
+    lo, hi = 0.1, 1.0
+    while not _inside(dataclasses.replace(base, distance=hi), pts, width, height):
+        lo, hi = hi, hi * 2.0
+        if hi > 100.0:
+            raise ValueError("no camera distance shows every point")
+    while hi - lo > 1e-3:
+        mid = (lo + hi) / 2.0
+        if _inside(dataclasses.replace(base, distance=mid), pts, width, height):
+            hi = mid
+        else:
+            lo = mid
+    return dataclasses.replace(base, distance=hi)
 
 
 def joint_trajectory(trajectories: Mapping[str, np.ndarray]) -> np.ndarray | None:
@@ -173,14 +292,21 @@ class SceneRenderer:
             self._move(body, ee)
             self._trail.append(body)
 
+    def robot_corners(self) -> np.ndarray:
+        """The 8 corners of the bounding box of every robot link (base included), ``(8 L, 3)``,
+        in the current pose."""
+        c = self.client
+        out = []
+        for link in range(-1, c.getNumJoints(self.robot)):
+            lo, hi = (np.asarray(v, dtype=np.float64) for v in c.getAABB(self.robot, link))
+            out.append(np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])
+                                 for z in (lo[2], hi[2])]))
+        return np.concatenate(out)
+
     def render(self, camera: Camera, *, width: int, height: int) -> np.ndarray:
         """An RGB image ``(height, width, 3)`` from TinyRenderer."""
         p = self._p
-        view = p.computeViewMatrixFromYawPitchRoll(
-            cameraTargetPosition=list(camera.target), distance=camera.distance,
-            yaw=camera.yaw, pitch=camera.pitch, roll=0.0, upAxisIndex=2)
-        proj = p.computeProjectionMatrixFOV(fov=camera.fov, aspect=width / height,
-                                            nearVal=0.05, farVal=10.0)
+        view, proj = camera.matrices(width=width, height=height)
         _, _, rgba, _, _ = self.client.getCameraImage(
             width, height, viewMatrix=view, projectionMatrix=proj, renderer=p.ER_TINY_RENDERER,
             lightDirection=[0.6, 0.4, 2.0], shadow=1)
@@ -212,6 +338,57 @@ def _state_text(trajectories: Mapping[str, np.ndarray], i: int) -> str:
     return "   ".join(parts)
 
 
+def scene_points(scene: SceneRenderer, trajectories: Mapping[str, np.ndarray],
+                 ticks: Sequence[int]) -> np.ndarray:
+    """What a replay frame must show: the arm's link boxes at every frame tick (the start pose
+    without a joint record), the goal cubes, the EE path, the human hand and the waypoints.
+
+    Leaves the arm in the pose of the last tick (callers set each frame's pose anyway).
+    """
+    q = joint_trajectory(trajectories)
+    pts = []
+    if q is None or not scene.show_arm_joints:
+        pts.append(scene.robot_corners())
+    else:
+        for i in ticks:
+            scene.set_q(q[i])
+            pts.append(scene.robot_corners())
+    goals = np.asarray(trajectories["goals"], dtype=np.float64).reshape(-1, 3)
+    cube = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)]) * GOAL_HALF
+    pts += [g + cube for g in goals]
+    pts.append(np.asarray(trajectories["robot_ee"], dtype=np.float64).reshape(-1, 3))
+    human = trajectories.get("human")
+    if human is not None:
+        h = np.asarray(human, dtype=np.float64).reshape(-1, 3)
+        pts += [h + HUMAN_RADIUS, h - HUMAN_RADIUS]
+    waypoints = trajectories.get("waypoints")
+    if waypoints is not None:
+        pts.append(np.asarray(waypoints, dtype=np.float64).reshape(-1, 3))
+    return np.concatenate([p for p in pts if len(p)])
+
+
+def _draw_goal_labels(draw, camera: Camera, goals: np.ndarray, labels: Sequence[str], *,
+                      width: int, height: int) -> None:
+    if not len(labels):
+        return
+    tops = np.asarray(goals, dtype=np.float64).reshape(-1, 3) + np.array([0.0, 0.0, GOAL_HALF])
+    uv, front = project_points(camera, tops, width=width, height=height)
+    for i, (label, (u, v), ok) in enumerate(zip(labels, uv, front)):
+        if not ok or not np.isfinite([u, v]).all():
+            continue
+        rgb = tuple(int(255 * c) for c in _GOAL_COLORS[i % len(_GOAL_COLORS)][:3])
+        x0, y0, x1, y1 = draw.textbbox((0, 0), label)
+        w, h = x1 - x0, y1 - y0
+        # Above the cube, shifted left / right in turn so that neighbouring goals stay readable.
+        shift = w / 4 if i % 2 else -w / 4
+        lx = int(np.clip(u - w / 2 + shift, 2, width - w - 3))
+        ly = int(np.clip(v - h - 12, TEXT_BAND, height - TEXT_BAND - h - 2))
+        draw.line([(u, v), (lx + w / 2, ly + h + 2)], fill=rgb, width=1)
+        draw.rectangle([lx - 2, ly - 2, lx + w + 2, ly + h + 2], fill=(255, 255, 255),
+                       outline=rgb)
+        draw.text((lx - x0, ly - y0), label, fill=(0, 0, 0))
+
+
 def render_gif(
     trajectories: Mapping[str, np.ndarray],
     path: str | os.PathLike,
@@ -224,6 +401,7 @@ def render_gif(
     trail: int = 40,
     title: str = "",
     camera: Camera | None = None,
+    goal_labels: Sequence[str] | None = None,
 ) -> tuple[Path, bool]:
     """Renders the recorded episode to an animated GIF.
 
@@ -238,7 +416,10 @@ def render_gif(
         height: Image height.
         trail: EE trail markers.
         title: Caption drawn on every frame.
-        camera: Override the default camera.
+        camera: Use this camera as it is (default: the domain's viewing direction, fitted to
+            the arm and the goals by :func:`fit_camera`).
+        goal_labels: One label per goal, drawn at the goal (default ``G1 (user goal)``,
+            ``G2 (distractor)`` in teleop, ``G1``, ``G2``, ... otherwise; ``[]``: none).
 
     Returns:
         ``(path, used_joints)``: whether the arm followed recorded joint configurations.
@@ -252,10 +433,14 @@ def render_gif(
     scene = SceneRenderer(goals=np.asarray(trajectories["goals"]), human=human is not None,
                           waypoints=trajectories.get("waypoints"),
                           show_arm_joints=q is not None, trail=trail)
-    camera = camera or Camera.for_kind(kind)
     ticks = frame_ticks(len(t), frames)
+    goals = np.asarray(trajectories["goals"], dtype=np.float64).reshape(-1, 3)
+    labels = list(goal_labels_for(kind, len(goals)) if goal_labels is None else goal_labels)
     images = []
     try:
+        if camera is None:
+            camera = fit_camera(Camera.for_kind(kind), scene_points(scene, trajectories, ticks),
+                                width=width, height=height)
         last = 0
         for i in ticks:
             # Trail: every tick between frames, thinned to about `trail` markers per episode.
@@ -268,6 +453,7 @@ def render_gif(
                             human=None if human is None else np.asarray(human)[i])
             img = Image.fromarray(scene.render(camera, width=width, height=height))
             draw = ImageDraw.Draw(img)
+            _draw_goal_labels(draw, camera, goals, labels, width=width, height=height)
             draw.text((6, 4), f"t = {t[i]:6.2f} s   {_state_text(trajectories, i)}",
                       fill=(0, 0, 0))
             if title:

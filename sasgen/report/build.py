@@ -1,13 +1,14 @@
 """The experiment report: tables, curves, heatmaps and significance tests of an MLflow experiment.
 
 :func:`build_report` reads the FINISHED job runs (no sweep parents, no report runs), groups them
-by domain and algorithm and writes, to ``out`` and as artifacts ``report/`` of a new ``report``
+by domain, algorithm and budget (runs of different budgets are never averaged together unless
+``pool_budgets=true``, and either way a warning names them) and writes, to ``out`` and as artifacts ``report/`` of a new ``report``
 run in the (first) experiment:
 
 =============================  ==================================================================
 ``qd_table.md`` / ``.csv``     final QD-score, normalized QD-score, coverage, best objective
                                (mean ± SE over seeds, n) — paper Table 2 / 3
-``significance.md`` / ``.csv``  Welch t-tests of the final QD-scores between algorithm pairs
+``significance.md`` / ``.csv``  Welch t-tests of the final QD-scores between groups of one budget
 ``qd_curves.png`` / ``.csv``   QD-score vs evaluations, mean ± SE band per algorithm and domain
 ``heatmaps.png``               final archives, algorithms × domains (Fig. 8-9); also one
                                ``heatmaps_<domain>.png`` per domain
@@ -33,9 +34,18 @@ from sasgen.report.curves import collect_curves, curves_frame, plot_curves
 from sasgen.report.domain_info import DomainInfo, domain_info
 from sasgen.report.heatmaps import ArchivePanel, plot_heatmap_grid
 from sasgen.report.publish import log_report_run
-from sasgen.report.runs import Group, client_for, download_artifact, fetch_runs, group_runs
+from sasgen.report.runs import (
+    Group,
+    client_for,
+    download_artifact,
+    fetch_runs,
+    group_runs,
+    mixed_budget_warnings,
+)
 from sasgen.report.tables import (
+    budget_text,
     domain_of,
+    incomparable_pairs,
     label_of,
     logged_surrogate_table,
     markdown_table,
@@ -63,6 +73,8 @@ class ReportOutcome:
         qd: The QD table.
         significance: The t-test table.
         surrogate: The logged surrogate error table.
+        warnings: Warnings of the report (runs of mixed budgets), also in ``README.md`` and
+            ``qd_table.md``.
     """
 
     out: Path
@@ -72,6 +84,7 @@ class ReportOutcome:
     qd: pd.DataFrame
     significance: pd.DataFrame
     surrogate: pd.DataFrame
+    warnings: list[str] = dataclasses.field(default_factory=list)
 
 
 def _heatmap_run(group: Group, how: str):
@@ -106,6 +119,7 @@ def heatmap_panels(client, groups: Sequence[Group], infos: dict[str, DomainInfo]
                 dims=tuple(info.dims), ranges=tuple(info.ranges),
                 objective_range=info.objective_range,
                 measure_names=tuple(info.measure_names[:2]),
+                objective_label=info.objective_label,
                 caption=f"seed {run.seed}, QD {run.final('archive/qd_score'):.1f}, "
                         f"run {run.run_id[:8]}"))
     return panels
@@ -118,13 +132,17 @@ def _write_table(df: pd.DataFrame, md: str, out: Path, stem: str) -> list[Path]:
     return [mdp, csv]
 
 
-def _index(experiment: str, groups: Sequence[Group], files: Sequence[Path]) -> str:
-    rows = [[domain_of(g.domain), label_of(g.label), len(g.runs), " ".join(map(str, g.seeds)),
-             " ".join(r.run_id[:8] for r in g.runs)] for g in groups]
+def _index(experiment: str, groups: Sequence[Group], files: Sequence[Path],
+           warnings: Sequence[str] = ()) -> str:
+    rows = [[domain_of(g.domain), label_of(g.label), budget_text(g), len(g.runs),
+             " ".join(map(str, g.seeds)), " ".join(r.run_id[:8] for r in g.runs)]
+            for g in groups]
     listing = "\n".join(f"- [{f.name}]({f.name})" for f in files)
+    notes = "".join(f"> **Warning:** {w}\n\n" for w in warnings)
     return (f"# Report: {experiment}\n\n"
             f"{sum(len(g.runs) for g in groups)} finished runs in {len(groups)} groups.\n\n"
-            + markdown_table(["Domain", "Algorithm", "n", "seeds", "runs"], rows)
+            + notes
+            + markdown_table(["Domain", "Algorithm", "budget", "n", "seeds", "runs"], rows)
             + f"\n## Files\n\n{listing}\n")
 
 
@@ -138,9 +156,6 @@ def build_report(cfg: DictConfig, *, client=None) -> ReportOutcome:
     Raises:
         LookupError: When an experiment does not exist or has no finished job run.
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
     for key, allowed in (("heatmap_run", ("first_seed", "best")),
                          ("heatmap_scale", ("range", "data"))):
         if cfg[key] not in allowed:
@@ -154,7 +169,12 @@ def build_report(cfg: DictConfig, *, client=None) -> ReportOutcome:
                       group_by=list(cfg.group_by))
     if not runs:
         raise LookupError(f"no FINISHED job runs in MLflow experiment(s) {title}")
-    groups = group_runs(runs, domains=list(cfg.domains), algos=list(cfg.algos))
+    pool = bool(cfg.pool_budgets)
+    groups = group_runs(runs, domains=list(cfg.domains), algos=list(cfg.algos),
+                        split_budgets=not pool)
+    warnings = mixed_budget_warnings(runs, pooled=pool)
+    for w in warnings:
+        log.warning("%s", w)
     out = Path(cfg.out) if cfg.out else Path("reports") / experiments[0]
     out.mkdir(parents=True, exist_ok=True)
     log.info("%d runs in %d groups -> %s", len(runs), len(groups), out)
@@ -166,10 +186,11 @@ def build_report(cfg: DictConfig, *, client=None) -> ReportOutcome:
 
     files: list[Path] = []
     qd = qd_table(groups)
-    files += _write_table(qd, qd_markdown(qd, experiment=title), out, "qd_table")
+    files += _write_table(qd, qd_markdown(qd, experiment=title, warnings=warnings), out, "qd_table")
     sig = significance_table(groups, alpha=float(cfg.alpha))
-    files += _write_table(sig, significance_markdown(sig, experiment=title,
-                                                     alpha=float(cfg.alpha)), out, "significance")
+    files += _write_table(sig, significance_markdown(
+        sig, experiment=title, alpha=float(cfg.alpha), skipped=incomparable_pairs(groups)),
+        out, "significance")
     sur = logged_surrogate_table(groups, measure_names={d: i.measure_names
                                                         for d, i in infos.items()})
     files += _write_table(sur, surrogate_markdown(
@@ -196,7 +217,7 @@ def build_report(cfg: DictConfig, *, client=None) -> ReportOutcome:
                                            scale=str(cfg.heatmap_scale),
                                            title=f"Final archives, {domain_of(domain)}"))
     index = out / "README.md"
-    index.write_text(_index(title, groups, files))
+    index.write_text(_index(title, groups, files, warnings))
     files.insert(0, index)
 
     run_id = None
@@ -209,5 +230,5 @@ def build_report(cfg: DictConfig, *, client=None) -> ReportOutcome:
                                       "report.experiments": title})
         log.info("report run %s", run_id)
     return ReportOutcome(out=out, files=files, run_id=run_id, groups=groups, qd=qd,
-                         significance=sig, surrogate=sur)
+                         significance=sig, surrogate=sur, warnings=warnings)
 

@@ -69,6 +69,8 @@ class ReportConfig(RunSelection):
         heatmap_scale: Shared colour scale per domain: ``range`` (the domain's objective range)
             or ``data`` (min/max over the plotted archives).
         alpha: Significance level marked in the test table.
+        pool_budgets: Average runs of different budgets in one group (default false: each
+            budget is its own group); either way a warning names the runs of mixed budgets.
         log_to_mlflow: Also log everything as artifacts of a new ``report`` run.
     """
 
@@ -76,6 +78,7 @@ class ReportConfig(RunSelection):
     heatmap_run: str = "first_seed"
     heatmap_scale: str = "range"
     alpha: float = 0.05
+    pool_budgets: bool = False
     log_to_mlflow: bool = True
 
 

@@ -1,8 +1,16 @@
-"""QD-score vs evaluations curves: per-run histories on a common grid, mean ± SE per group."""
+"""QD-score vs evaluations curves: per-run histories on a common grid, mean ± SE per group.
+
+The x axis is the number of real evaluations: the ``evals/total`` metric logged at the same step
+as the plotted metric, or the metric's step itself when a run has no ``evals/total`` history (runs
+that log their metrics with the evaluation count as the step). A group's curve is drawn only where
+every run of the group that has a history covers the grid point, so its ``n`` holds along the
+whole line; the CSV keeps the mean, SE and n of every grid point.
+"""
 
 from __future__ import annotations
 
 import dataclasses
+import logging
 import os
 import textwrap
 from collections.abc import Sequence
@@ -14,8 +22,11 @@ import pandas as pd
 from sasgen.report.runs import Group, metric_history
 from sasgen.report.stats import interpolate_curve, mean_se_curves
 from sasgen.report.tables import domain_of, label_of
+from sasgen.viz.figures import new_figure, save_figure
 
-__all__ = ["GroupCurve", "collect_curves", "curves_frame", "plot_curves"]
+__all__ = ["GroupCurve", "collect_curves", "curves_frame", "full_coverage", "plot_curves"]
+
+log = logging.getLogger("sasgen.report")
 
 
 @dataclasses.dataclass
@@ -30,6 +41,8 @@ class GroupCurve:
         mean: Pointwise mean.
         se: Pointwise standard error (nan where fewer than two runs cover the point).
         n: Runs covering each point.
+        runs_with_data: Runs of the group that have any history (the ``n`` the drawn line
+            holds); None: every run of ``runs``.
     """
 
     domain: str
@@ -39,12 +52,32 @@ class GroupCurve:
     mean: np.ndarray
     se: np.ndarray
     n: np.ndarray
+    runs_with_data: int | None = None
+
+    @property
+    def full_n(self) -> int:
+        """Runs that the drawn line averages over (every run with a history)."""
+        if self.runs_with_data is not None:
+            return int(self.runs_with_data)
+        return int(np.sum(np.any(np.isfinite(self.runs), axis=1))) if self.runs.size else 0
+
+
+def full_coverage(curve: GroupCurve) -> np.ndarray:
+    """Mask of the grid points where all :attr:`GroupCurve.full_n` runs contribute."""
+    full = curve.full_n
+    return (curve.n == full) & (full > 0) & np.isfinite(curve.mean)
 
 
 def _series(client, run_id: str, metric: str, x_key: str) -> tuple[np.ndarray, np.ndarray]:
     ys = metric_history(client, run_id, metric)
     xs = metric_history(client, run_id, x_key)
     steps = sorted(set(ys) & set(xs))
+    if not steps and ys and not xs:
+        # No evaluation-count metric: the step is the evaluation count.
+        log.warning("run %s has no %s history: using the step of %s as evaluations",
+                    run_id, x_key, metric)
+        steps = sorted(ys)
+        return np.array(steps, dtype=np.float64), np.array([ys[s] for s in steps])
     return np.array([xs[s] for s in steps]), np.array([ys[s] for s in steps])
 
 
@@ -72,8 +105,9 @@ def collect_curves(
         for g in in_domain:
             runs = np.stack([interpolate_curve(*series[r.run_id], grid) for r in g.runs])
             mean, se, n = mean_se_curves(runs)
+            with_data = sum(1 for r in g.runs if series[r.run_id][0].size)
             out.append(GroupCurve(domain=domain, label=g.label, grid=grid, runs=runs,
-                                  mean=mean, se=se, n=n))
+                                  mean=mean, se=se, n=n, runs_with_data=with_data))
     return out
 
 
@@ -90,22 +124,31 @@ def plot_curves(
     curves: Sequence[GroupCurve], path: str | os.PathLike, *, ylabel: str = "QD-score",
     title: str = "",
 ) -> Path:
-    """One panel per domain: mean line and ±1 SE band per group (paper-style curves)."""
-    import matplotlib
+    """One panel per domain: mean line and ±1 SE band per group (paper-style curves).
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    A line is drawn only where all of its group's runs with a history cover the point (see
+    :func:`full_coverage`) and ends with a dot where fewer runs remain; its legend entry gives
+    that n (and the group's run count when some runs have no history).
+    """
+    import matplotlib
 
     domains = list(dict.fromkeys(c.domain for c in curves)) or [""]
     labels = list(dict.fromkeys(c.label for c in curves))
-    colors = {lab: plt.get_cmap("tab10")(i % 10) for i, lab in enumerate(labels)}
-    fig, axes = plt.subplots(1, len(domains), figsize=(4.6 * len(domains), 3.6), squeeze=False)
+    tab10 = matplotlib.colormaps["tab10"]
+    colors = {lab: tab10(i % 10) for i, lab in enumerate(labels)}
+    fig = new_figure(figsize=(4.6 * len(domains), 3.6))
+    axes = fig.subplots(1, len(domains), squeeze=False)
     for ax, domain in zip(axes[0], domains):
         for c in (c for c in curves if c.domain == domain):
             color = colors[c.label]
-            ok = np.isfinite(c.mean)
+            ok = full_coverage(c)
+            total = len(c.runs)
+            n_text = f"n={c.full_n}" if c.full_n == total else f"n={c.full_n} of {total} runs"
             ax.plot(c.grid[ok], c.mean[ok], color=color, lw=1.8,
-                    label=f"{label_of(c.label)} (n={int(np.max(c.n)) if c.n.size else 0})")
+                    label=f"{label_of(c.label)} ({n_text})")
+            if ok.any():
+                last = np.flatnonzero(ok)[-1]
+                ax.plot(c.grid[last], c.mean[last], "o", color=color, ms=3.5)
             band = ok & np.isfinite(c.se)
             if band.any():
                 ax.fill_between(c.grid[band], (c.mean - c.se)[band], (c.mean + c.se)[band],
@@ -119,7 +162,4 @@ def plot_curves(
     if title:
         fig.suptitle("\n".join(textwrap.wrap(title, max(40, 60 * len(domains)))), fontsize=11)
     fig.tight_layout()
-    path = Path(path)
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)

@@ -18,8 +18,9 @@ import numpy as np
 import pandas as pd
 
 from sasgen.report.tables import domain_of, label_of
+from sasgen.viz.figures import new_figure, save_figure
 
-__all__ = ["ArchivePanel", "archive_grid", "plot_heatmap_grid"]
+__all__ = ["ArchivePanel", "archive_grid", "empty_grid_archive", "plot_heatmap_grid"]
 
 
 @dataclasses.dataclass
@@ -35,6 +36,7 @@ class ArchivePanel:
         objective_range: The domain's objective range.
         measure_names: Axis labels.
         caption: Text under the title (run, seed, QD-score).
+        objective_label: Colour-bar label: the objective and its unit.
     """
 
     domain: str
@@ -45,6 +47,7 @@ class ArchivePanel:
     objective_range: tuple[float, float]
     measure_names: tuple[str, str]
     caption: str = ""
+    objective_label: str = "objective"
 
 
 def archive_grid(archive: pd.DataFrame, dims: Sequence[int]) -> np.ndarray:
@@ -68,6 +71,14 @@ def _scale(panels: Sequence[ArchivePanel], how: str) -> tuple[float, float]:
     return (lo, hi) if hi > lo else (lo - 0.5, hi + 0.5)
 
 
+def empty_grid_archive(dims: Sequence[int], ranges: Sequence[Sequence[float]]):
+    """An empty pyribs ``GridArchive`` with the final archive's grid (to draw data frames on)."""
+    from ribs.archives import GridArchive
+
+    return GridArchive(solution_dim=1, dims=[int(d) for d in dims],
+                       ranges=[(float(lo), float(hi)) for lo, hi in ranges])
+
+
 def plot_heatmap_grid(
     panels: Sequence[ArchivePanel],
     path: str | os.PathLike,
@@ -78,6 +89,10 @@ def plot_heatmap_grid(
 ) -> Path:
     """Saves a grid of heatmaps: one row per group label, one column per domain.
 
+    Each panel is drawn by pyribs' ``grid_archive_heatmap`` (as the run heatmaps are) from the
+    archived data frame; each column has one colour bar labelled with the domain's objective and
+    unit (``ArchivePanel.objective_label``).
+
     Args:
         panels: The archives (missing (label, domain) pairs stay blank).
         path: PNG path.
@@ -85,17 +100,20 @@ def plot_heatmap_grid(
             ``data`` (min/max of the column's archives).
         title: Figure title.
         cmap: Matplotlib colour map (the run heatmaps use ``magma``).
+
+    Raises:
+        ValueError: On an unknown ``scale`` or no panels.
     """
-    import matplotlib
+    from ribs.archives import ArchiveDataFrame
+    from ribs.visualize import grid_archive_heatmap
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    if not panels:
+        raise ValueError("no heatmap panels to draw")
     domains = list(dict.fromkeys(p.domain for p in panels))
     labels = list(dict.fromkeys(p.label for p in panels))
-    fig, axes = plt.subplots(len(labels), len(domains), squeeze=False,
-                             figsize=(4.2 * len(domains), 3.0 * len(labels) + 0.8),
-                             layout="constrained")
+    fig = new_figure(figsize=(4.2 * len(domains), 3.0 * len(labels) + 0.9),
+                     layout="constrained")
+    axes = fig.subplots(len(labels), len(domains), squeeze=False)
     for c, domain in enumerate(domains):
         col = [p for p in panels if p.domain == domain]
         vmin, vmax = _scale(col, scale)
@@ -107,15 +125,11 @@ def plot_heatmap_grid(
                 ax.set_axis_off()
                 continue
             p = hit[0]
-            grid = archive_grid(p.archive, p.dims)
-            (x0, x1), (y0, y1) = p.ranges
-            xe = np.linspace(x0, x1, p.dims[0] + 1)
-            ye = np.linspace(y0, y1, p.dims[1] + 1)
-            mesh = ax.pcolormesh(xe, ye, np.ma.masked_invalid(grid.T), cmap=cmap,
-                                 vmin=vmin, vmax=vmax, shading="flat")
             ax.set_facecolor("#f2f2f2")
-            ax.set_xlim(x0, x1)
-            ax.set_ylim(y0, y1)
+            grid_archive_heatmap(empty_grid_archive(p.dims, p.ranges), ax=ax,
+                                 df=ArchiveDataFrame(p.archive[["index", "objective"]]),
+                                 cmap=cmap, vmin=vmin, vmax=vmax, aspect="auto", cbar=None)
+            mesh = ax.collections[-1]
             ax.set_title(f"{label_of(label)} — {domain_of(domain)}\n{p.caption}", fontsize=8)
             ax.set_xlabel(p.measure_names[0], fontsize=8)
             ax.set_ylabel(p.measure_names[1], fontsize=8)
@@ -123,11 +137,8 @@ def plot_heatmap_grid(
         if mesh is not None:
             cb = fig.colorbar(mesh, ax=list(axes[:, c]), location="bottom", shrink=0.8,
                               aspect=30, pad=0.02)
-            cb.set_label("objective", fontsize=8)
+            cb.set_label(col[0].objective_label, fontsize=8)
             cb.ax.tick_params(labelsize=7)
     if title:
         fig.suptitle("\n".join(textwrap.wrap(title, max(40, 50 * len(domains)))), fontsize=11)
-    path = Path(path)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)

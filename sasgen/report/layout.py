@@ -23,6 +23,7 @@ __all__ = [
     "SIDE_TABLE",
     "WAYPOINT_RADIUS",
     "WORKSPACE_PLATES",
+    "goal_labels_for",
     "regions_for",
 ]
 
@@ -73,3 +74,11 @@ WAYPOINT_RADIUS = 0.015
 def regions_for(kind: str) -> tuple[Box, ...]:
     """The placement regions a domain kind uses (``teleop``: region 0; ``collab``: both)."""
     return PLACEMENT_REGIONS[:1] if kind == "teleop" else PLACEMENT_REGIONS
+
+
+def goal_labels_for(kind: str, n: int) -> list[str]:
+    """Goal labels of the replay figures: ``G1 (user goal)``, ``G2 (distractor)`` in teleop
+    (goal 0 is the user's), ``G1``, ``G2``, ... in the collaboration."""
+    if kind == "teleop" and n == 2:
+        return ["G1 (user goal)", "G2 (distractor)"]
+    return [f"G{i + 1}" for i in range(n)]

@@ -10,9 +10,13 @@ raw solution with its stored evaluation seed (``record=True``), checks that the 
 measures equal the archived ones exactly, and writes
 
 - ``topdown.png``: tables, placement regions, goals, robot EE path (and human path) with time marks
-  (paper Fig. 5 / Fig. 10);
-- ``scene.gif``: a PyBullet TinyRenderer animation of the episode;
-- ``replay.json``: the pick, the stored and re-simulated numbers and the verdict;
+  (paper Fig. 5 / Fig. 10), titled with the episode's outcome (reached the goal at t, or timed
+  out);
+- ``scene.gif``: a PyBullet TinyRenderer animation of the episode, framing the whole arm, with
+  the goals labelled;
+- ``replay.json``: the pick, the stored and re-simulated numbers, the verdict and the
+  ``outcome`` (``status``: ``reached_goal`` / ``completed`` / ``timed_out`` / ``failed``,
+  ``time``, ``max_time``, ``text``);
 - ``trajectory.npz``: the recorded trajectories;
 
 to ``out`` and as artifacts ``replay/<pick>/`` of the replayed run. Exit status 0 when the
@@ -35,6 +39,7 @@ import pandas as pd
 from omegaconf import DictConfig, OmegaConf
 
 from sasgen.report.config import ReplayConfig, UsageError, run_command
+from sasgen.report.domain_info import EpisodeOutcome, episode_outcome, objective_label_of
 from sasgen.report.runs import client_for, download_artifact
 
 __all__ = [
@@ -113,6 +118,8 @@ class ReplayOutcome:
         check: The reproduction check.
         used_joints: Whether the GIF posed the arm from recorded joint configurations.
         artifact_path: Where the files went in the run's artifacts (None: not logged).
+        outcome: How the re-simulated episode ended.
+        title: The top-down figure's title (its first line is the outcome).
     """
 
     out: Path
@@ -121,6 +128,8 @@ class ReplayOutcome:
     check: ReplayCheck
     used_joints: bool | None
     artifact_path: str | None
+    outcome: EpisodeOutcome | None = None
+    title: str = ""
 
 
 def _columns(df: pd.DataFrame, prefix: str) -> list[str]:
@@ -228,13 +237,14 @@ def check_replay(elite: Elite, result: Any) -> ReplayCheck:
 def _title(cfg: DictConfig, run_id: str, elite: Elite, names: Sequence[str]) -> str:
     meas = ", ".join(f"{n} {v:.3g}" for n, v in zip(names, elite.measures))
     return (f"{cfg.algo.name} on {cfg.domain.name} (run {run_id[:8]}, seed {cfg.seed}) — "
-            f"{elite.pick}: cell {elite.cell}, objective {elite.objective:.3f}, {meas}")
+            f"{elite.pick}: cell {elite.cell}, {objective_label_of(cfg.domain)} "
+            f"{elite.objective:.3f}, {meas}")
 
 
 def _goal_labels(kind: str, n: int) -> list[str]:
-    if kind == "teleop" and n == 2:
-        return ["G1 (user goal)", "G2 (distractor)"]
-    return [f"G{i + 1}" for i in range(n)]
+    from sasgen.report.layout import goal_labels_for
+
+    return goal_labels_for(kind, n)
 
 
 def replay(cfg: DictConfig, *, client=None) -> ReplayOutcome:
@@ -262,6 +272,7 @@ def replay(cfg: DictConfig, *, client=None) -> ReplayOutcome:
     log.info("replaying %s of run %s: cell %s, seed %d", elite.pick, run_id, elite.cell, elite.seed)
     result = domain.evaluate(elite.solution, seed=elite.seed, record=True)
     check = check_replay(elite, result)
+    outcome = episode_outcome(kind, result, max_time=getattr(domain, "max_time", None))
 
     out = Path(cfg.out) if cfg.out else Path("reports") / "replay" / run_id / elite.pick
     out.mkdir(parents=True, exist_ok=True)
@@ -270,14 +281,15 @@ def replay(cfg: DictConfig, *, client=None) -> ReplayOutcome:
     title = _title(run_cfg, run_id, elite, domain.measure_names)
     if result.ok and result.trajectories:
         traj = result.trajectories
+        goal_labels = _goal_labels(kind, len(traj["goals"]))
         files.append(plot_topdown(traj, out / "topdown.png", kind=kind, title=title,
-                                  goal_labels=_goal_labels(kind, len(traj["goals"]))))
+                                  goal_labels=goal_labels, outcome=outcome.text))
         if cfg.gif.enabled:
             gif, used_joints = render_gif(
                 traj, out / "scene.gif", kind=kind, frames=int(cfg.gif.frames),
                 fps=int(cfg.gif.fps), width=int(cfg.gif.width), height=int(cfg.gif.height),
                 trail=int(cfg.gif.trail), title=f"{run_cfg.algo.name}/{run_cfg.domain.name} "
-                f"{elite.pick} obj {elite.objective:.2f}")
+                f"{elite.pick}: {outcome.text}", goal_labels=goal_labels)
             files.append(gif)
         np.savez_compressed(out / "trajectory.npz",
                             **{k: np.asarray(v) for k, v in traj.items()})
@@ -288,6 +300,7 @@ def replay(cfg: DictConfig, *, client=None) -> ReplayOutcome:
         "index": elite.index, "eval_seed": elite.seed, "solution": elite.solution.tolist(),
         "measure_names": list(domain.measure_names),
         "check": dataclasses.asdict(check),
+        "outcome": dataclasses.asdict(outcome),
         "joint_record": used_joints,
         "info": {k: v for k, v in (result.info or {}).items()
                  if isinstance(v, (int, float, str, bool, list))},
@@ -300,7 +313,8 @@ def replay(cfg: DictConfig, *, client=None) -> ReplayOutcome:
         for f in files:
             client.log_artifact(run_id, str(f), artifact_path)
     return ReplayOutcome(out=out, files=files, elite=elite, check=check,
-                         used_joints=used_joints, artifact_path=artifact_path)
+                         used_joints=used_joints, artifact_path=artifact_path, outcome=outcome,
+                         title=f"Outcome: {outcome.text}\n{title}")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -317,6 +331,8 @@ def main(argv: list[str] | None = None) -> int:
           f"{outcome.elite.seed}): {verdict}")
     print(f"  objective archived {c.objective[0]!r} replayed {c.objective[1]!r}")
     print(f"  measures  archived {c.measures[0]} replayed {c.measures[1]}")
+    if outcome.outcome is not None:
+        print(f"  outcome   {outcome.outcome.text}")
     if outcome.used_joints is False:
         print("  note: no per-tick joint record (robot_q / q, (T, 6)); the GIF shows an EE marker")
     for f in outcome.files:

@@ -31,6 +31,7 @@ __all__ = [
     "download_artifact",
     "fetch_runs",
     "group_runs",
+    "mixed_budget_warnings",
     "metric_history",
 ]
 
@@ -120,19 +121,45 @@ class RunRecord:
         """Final value of a metric (nan when never logged)."""
         return float(self.metrics.get(key, math.nan))
 
+    @property
+    def budget(self) -> int | None:
+        """The run's evaluation budget: its ``budget`` param, else its final ``evals/total``
+        (None when it has neither)."""
+        value = self.param("budget")
+        if isinstance(value, (int, float)) and not isinstance(value, bool):
+            return int(value)
+        evals = self.final("evals/total")
+        return int(round(evals)) if math.isfinite(evals) else None
+
 
 @dataclasses.dataclass
 class Group:
-    """The runs of one algorithm (label) in one domain, sorted by seed."""
+    """The runs of one algorithm (label) in one domain, sorted by seed.
+
+    Attributes:
+        domain: The domain.
+        label: Group label: the algorithm, any ``group_by`` params and, when the report holds
+            several budgets, the budget.
+        algo: The algorithm.
+        runs: The runs.
+        budget: The budget every run shares (None: unknown, or several budgets pooled on
+            request; :attr:`budgets` lists them).
+    """
 
     domain: str
     label: str
     algo: str
     runs: list[RunRecord]
+    budget: int | None = None
 
     @property
     def seeds(self) -> list[int]:
         return [r.seed for r in self.runs]
+
+    @property
+    def budgets(self) -> list[int | None]:
+        """The distinct budgets of the runs (sorted, unknown last)."""
+        return sorted({r.budget for r in self.runs}, key=_budget_key)
 
     def values(self, key: str) -> np.ndarray:
         """Final values of a metric over the runs (seed order)."""
@@ -221,25 +248,85 @@ def _order(values: Iterable[str], preferred: Sequence[str], explicit: Sequence[s
     return first + sorted(values - set(first))
 
 
+def _budget_key(budget: int | None) -> tuple[int, int]:
+    return (1, 0) if budget is None else (0, int(budget))
+
+
+def _with_budget(label: str, budget: int | None) -> str:
+    """``cma_mae`` -> ``cma_mae (budget=300)``; ``cma_mae (reg_coeff=0.0)`` ->
+    ``cma_mae (reg_coeff=0.0, budget=300)``."""
+    text = f"budget={'?' if budget is None else budget}"
+    if label.endswith(")") and " (" in label:
+        return f"{label[:-1]}, {text})"
+    return f"{label} ({text})"
+
+
+def _run_list(runs: Sequence[RunRecord]) -> str:
+    return ", ".join(f"{r.run_id[:8]} (seed {r.seed})" for r in runs)
+
+
+def mixed_budget_warnings(runs: Sequence[RunRecord], *, pooled: bool = False) -> list[str]:
+    """One warning per (domain, label) whose runs have different budgets, naming the runs.
+
+    Args:
+        runs: Job runs.
+        pooled: Whether the report pools those budgets into one group (``pool_budgets=true``)
+            or reports them separately (the default).
+    """
+    out = []
+    keys = dict.fromkeys((r.domain, r.label) for r in runs)
+    for domain, label in keys:
+        members = [r for r in runs if (r.domain, r.label) == (domain, label)]
+        budgets = sorted({r.budget for r in members}, key=_budget_key)
+        if len(budgets) < 2:
+            continue
+        parts = "; ".join(
+            f"budget {b if b is not None else 'unknown'}: "
+            f"{_run_list(sorted((r for r in members if r.budget == b), key=lambda r: r.seed))}"
+            for b in budgets)
+        how = ("POOLED into one mean (pool_budgets=true)" if pooled
+               else "reported as separate groups")
+        out.append(f"{domain}/{label}: runs with different budgets, {how}: {parts}")
+    return out
+
+
 def group_runs(
-    runs: Sequence[RunRecord], *, domains: Sequence[str] = (), algos: Sequence[str] = ()
+    runs: Sequence[RunRecord],
+    *,
+    domains: Sequence[str] = (),
+    algos: Sequence[str] = (),
+    split_budgets: bool = True,
 ) -> list[Group]:
-    """Groups runs by (domain, label), in the paper's domain and algorithm order.
+    """Groups runs by (domain, label, budget), in the paper's domain and algorithm order.
+
+    Runs of different budgets are never averaged together unless ``split_budgets=False``.
+    When the runs hold more than one budget, every label carries its budget
+    (``cma_mae (budget=300)``) so that tables, curves and heatmaps keep the groups apart.
 
     Args:
         runs: Job runs.
         domains: Explicit domain order (default: :data:`DOMAIN_ORDER`, then alphabetical).
         algos: Explicit algorithm order (default: :data:`ALGO_ORDER`, then alphabetical).
+        split_budgets: False: pool the budgets of a (domain, label) into one group (see
+            :func:`mixed_budget_warnings` for the warning that must go with it).
     """
+    several = split_budgets and len({r.budget for r in runs}) > 1
     groups: list[Group] = []
     for domain in _order((r.domain for r in runs), DOMAIN_ORDER, domains):
         in_domain = [r for r in runs if r.domain == domain]
         for algo in _order((r.algo for r in in_domain), ALGO_ORDER, algos):
             labels = sorted({r.label for r in in_domain if r.algo == algo})
             for label in labels:
-                members = sorted((r for r in in_domain if r.label == label),
-                                 key=lambda r: (r.seed, r.run_id))
-                groups.append(Group(domain=domain, label=label, algo=algo, runs=members))
+                members = [r for r in in_domain if r.label == label]
+                budgets = sorted({r.budget for r in members}, key=_budget_key)
+                parts = ([(b, [r for r in members if r.budget == b]) for b in budgets]
+                         if split_budgets else [(budgets[0] if len(budgets) == 1 else None,
+                                                 members)])
+                for budget, part in parts:
+                    part = sorted(part, key=lambda r: (r.seed, r.run_id))
+                    groups.append(Group(domain=domain,
+                                        label=_with_budget(label, budget) if several else label,
+                                        algo=algo, runs=part, budget=budget))
     return groups
 
 

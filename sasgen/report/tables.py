@@ -18,7 +18,10 @@ from sasgen.report.stats import holm, mean_se, welch
 
 __all__ = [
     "SURROGATE_METRICS",
+    "budget_text",
+    "comparable",
     "fmt_mean_se",
+    "incomparable_pairs",
     "logged_surrogate_table",
     "markdown_table",
     "qd_markdown",
@@ -46,6 +49,14 @@ def label_of(label: str) -> str:
 
 def domain_of(domain: str) -> str:
     return DOMAIN_LABELS.get(domain, domain)
+
+
+def budget_text(group: Group) -> str:
+    """A group's budget for the tables: ``300``, or ``300, 600 (pooled)`` when budgets were
+    pooled on request, ``?`` when unknown."""
+    budgets = group.budgets
+    text = ", ".join("?" if b is None else str(b) for b in budgets)
+    return f"{text} (pooled)" if len(budgets) > 1 else text
 
 
 def fmt_mean_se(mean: float, se: float, digits: int = 2) -> str:
@@ -83,7 +94,7 @@ def qd_table(groups: Sequence[Group]) -> pd.DataFrame:
     """Final QD-score, normalized QD-score, coverage and best objective per group.
 
     Normalized QD-score = QD / (cells · (max_obj − min_obj)) with the cells and the objective
-    range of each run's config (`search.md` §8). Mean ± standard error over seeds.
+    range of each run's config (paper Sec. 5). Mean ± standard error over seeds.
     """
     rows = []
     for g in groups:
@@ -91,7 +102,7 @@ def qd_table(groups: Sequence[Group]) -> pd.DataFrame:
         lo, hi = first.objective_range
         row: dict[str, object] = {
             "domain": g.domain, "algo": g.algo, "label": g.label, "n": len(g.runs),
-            "seeds": " ".join(str(s) for s in g.seeds),
+            "seeds": " ".join(str(s) for s in g.seeds), "budget": budget_text(g),
         }
         for key, prefix in _QD_METRICS:
             m, se, _ = mean_se(g.values(key))
@@ -101,7 +112,7 @@ def qd_table(groups: Sequence[Group]) -> pd.DataFrame:
         row.update(cells=first.cells, obj_min=lo, obj_max=hi,
                    run_ids=" ".join(r.run_id for r in g.runs))
         rows.append(row)
-    cols = ["domain", "algo", "label", "n", "seeds", "qd_mean", "qd_se", "norm_qd_mean",
+    cols = ["domain", "algo", "label", "n", "seeds", "budget", "qd_mean", "qd_se", "norm_qd_mean",
             "norm_qd_se", "coverage_mean", "coverage_se", "obj_max_mean", "obj_max_se",
             "num_elites_mean", "num_elites_se", "evals_mean", "evals_se", "cells", "obj_min",
             "obj_max", "run_ids"]
@@ -126,10 +137,17 @@ def _pivot(df: pd.DataFrame, mean: str, se: str, digits: int, with_n: bool) -> s
     return markdown_table(["Algorithm"] + [domain_of(d) for d in domains], rows)
 
 
-def qd_markdown(df: pd.DataFrame, *, experiment: str) -> str:
-    """Markdown of :func:`qd_table`: the Table 2-style pivot, the normalized pivot, all columns."""
+def qd_markdown(df: pd.DataFrame, *, experiment: str, warnings: Sequence[str] = ()) -> str:
+    """Markdown of :func:`qd_table`: the Table 2-style pivot, the normalized pivot, all columns.
+
+    Args:
+        df: The QD table.
+        experiment: Title.
+        warnings: Lines shown as warnings above the tables (e.g. mixed budgets).
+    """
     parts = [
         f"# QD-score at the end of the runs ({experiment})\n",
+        *[f"> **Warning:** {w}\n" for w in warnings],
         "Mean ± standard error over seeds (n = runs). QD-score = sum of the objectives of the "
         "final-archive elites (offset 0). Normalized QD-score = QD / (cells · (max_obj − "
         "min_obj)), cells and objective range from each run's config.\n",
@@ -142,7 +160,7 @@ def qd_markdown(df: pd.DataFrame, *, experiment: str) -> str:
     rows = []
     for _, r in df.iterrows():
         rows.append([
-            domain_of(r["domain"]), label_of(r["label"]), int(r["n"]), r["seeds"],
+            domain_of(r["domain"]), label_of(r["label"]), int(r["n"]), r["seeds"], r["budget"],
             fmt_mean_se(r["qd_mean"], r["qd_se"], 2),
             fmt_mean_se(r["norm_qd_mean"], r["norm_qd_se"], 4),
             fmt_mean_se(r["coverage_mean"], r["coverage_se"], 4),
@@ -151,7 +169,8 @@ def qd_markdown(df: pd.DataFrame, *, experiment: str) -> str:
             int(r["cells"]), f"[{r['obj_min']:g}, {r['obj_max']:g}]",
         ])
     parts.append(markdown_table(
-        ["Domain", "Algorithm", "n", "seeds", "QD-score", "normalized QD-score", "coverage",
+        ["Domain", "Algorithm", "n", "seeds", "budget", "QD-score", "normalized QD-score",
+         "coverage",
          "best objective", "evaluations", "cells", "objective range"], rows))
     return "\n".join(parts)
 
@@ -163,14 +182,18 @@ def significance_table(groups: Sequence[Group], *, alpha: float = 0.05,
                        metric: str = "archive/qd_score") -> pd.DataFrame:
     """Welch t-tests of the final QD-scores between every pair of groups of each domain.
 
-    ``t > 0`` means group A has the higher mean. ``p_holm`` is Holm-Bonferroni adjusted within
-    each domain; ``significant`` compares it with ``alpha``.
+    Only groups of one and the same budget are compared (:func:`comparable`); the other pairs
+    are listed by :func:`incomparable_pairs`. ``t > 0`` means group A has the higher mean.
+    ``p_holm`` is Holm-Bonferroni adjusted within each domain; ``significant`` compares it with
+    ``alpha``.
     """
     rows = []
     for domain in dict.fromkeys(g.domain for g in groups):
         in_domain = [g for g in groups if g.domain == domain]
         block = []
         for a, b in itertools.combinations(in_domain, 2):
+            if not comparable(a, b):
+                continue
             va, vb = a.values(metric), b.values(metric)
             t, p = welch(va, vb)
             ma, _, na = mean_se(va)
@@ -186,18 +209,43 @@ def significance_table(groups: Sequence[Group], *, alpha: float = 0.05,
     return pd.DataFrame(rows, columns=cols)
 
 
+def comparable(a: Group, b: Group) -> bool:
+    """Whether two groups' final values may be tested against each other: same domain and one
+    shared, known budget."""
+    return (a.domain == b.domain and len(a.budgets) == 1 and a.budgets == b.budgets
+            and a.budgets[0] is not None)
+
+
+def incomparable_pairs(groups: Sequence[Group]) -> list[tuple[str, str, str]]:
+    """``(domain, label A, label B)`` of the pairs :func:`significance_table` leaves out."""
+    out = []
+    for domain in dict.fromkeys(g.domain for g in groups):
+        in_domain = [g for g in groups if g.domain == domain]
+        out += [(domain, a.label, b.label) for a, b in itertools.combinations(in_domain, 2)
+                if not comparable(a, b)]
+    return out
+
+
 def _fmt_p(p: float) -> str:
     if not math.isfinite(p):
         return "–"
     return "< 0.001" if p < 0.001 else f"{p:.3f}"
 
 
-def significance_markdown(df: pd.DataFrame, *, experiment: str, alpha: float) -> str:
-    """Markdown of :func:`significance_table`, one table per domain."""
+def significance_markdown(df: pd.DataFrame, *, experiment: str, alpha: float,
+                          skipped: Sequence[tuple[str, str, str]] = ()) -> str:
+    """Markdown of :func:`significance_table`, one table per domain.
+
+    Args:
+        df: The test table.
+        experiment: Title.
+        alpha: Significance level.
+        skipped: Pairs left out because their budgets differ (:func:`incomparable_pairs`).
+    """
     parts = [f"# Pairwise Welch t-tests on the final QD-score ({experiment})\n",
              "scipy.stats.ttest_ind(equal_var=False); t > 0: A has the higher mean. p (Holm): "
              f"Holm-Bonferroni within the domain; * marks p (Holm) < {alpha:g}. Fewer than two "
-             "runs in a group: –.\n"]
+             "runs in a group: –. Only groups of the same budget are compared.\n"]
     for domain in dict.fromkeys(df["domain"]):
         sub = df[df["domain"] == domain]
         rows = [[label_of(r["a"]), label_of(r["b"]), f"{int(r['n_a'])} / {int(r['n_b'])}",
@@ -209,7 +257,11 @@ def significance_markdown(df: pd.DataFrame, *, experiment: str, alpha: float) ->
                   markdown_table(["A", "B", "n (A / B)", "mean A − mean B", "t", "p",
                                   "p (Holm)", ""], rows)]
     if df.empty:
-        parts.append("(no domain has two groups to compare)\n")
+        parts.append("(no domain has two groups of the same budget to compare)\n")
+    if skipped:
+        parts.append("## Not compared (different or pooled budgets)\n")
+        parts.append("".join(f"- {domain_of(d)}: {label_of(a)} vs {label_of(b)}\n"
+                             for d, a, b in skipped))
     return "\n".join(parts)
 
 
@@ -244,7 +296,7 @@ def logged_surrogate_table(
         if not any("surrogate/mae_objective" in r.metrics for r in g.runs):
             continue
         runs = [r for r in g.runs if "surrogate/mae_objective" in r.metrics]
-        sub = Group(domain=g.domain, label=g.label, algo=g.algo, runs=runs)
+        sub = Group(domain=g.domain, label=g.label, algo=g.algo, runs=runs, budget=g.budget)
         row: dict[str, object] = {"domain": g.domain, "algo": g.algo, "label": g.label,
                                   "n": len(runs)}
         m, se, _ = mean_se(sub.values("surrogate/mae_objective"))

@@ -17,6 +17,7 @@ from sasgen.report.layout import (
     WORKSPACE_PLATES,
     regions_for,
 )
+from sasgen.viz.figures import new_figure, save_figure
 
 __all__ = ["path_segments", "plot_topdown", "time_mark_step"]
 
@@ -71,6 +72,7 @@ def plot_topdown(
     kind: str,
     title: str = "",
     goal_labels: list[str] | None = None,
+    outcome: str = "",
 ) -> Path:
     """Saves the top-down figure of one replayed scenario.
 
@@ -82,12 +84,13 @@ def plot_topdown(
         kind: Domain kind (``teleop`` or ``collab``): which placement regions are drawn.
         title: Figure title.
         goal_labels: One label per goal (default ``G1``, ``G2``, ...).
+        outcome: How the episode ended (e.g. ``reached the goal at 4.35 s``), shown as the
+            title's first line.
     """
     import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.cm import ScalarMappable
     from matplotlib.collections import LineCollection
+    from matplotlib.colors import Normalize
 
     t = np.asarray(trajectories["t"], dtype=np.float64)
     ee = np.asarray(trajectories["robot_ee"], dtype=np.float64)[:, :2]
@@ -98,7 +101,8 @@ def plot_topdown(
     regions = regions_for(kind)
     labels = goal_labels or [f"G{i + 1}" for i in range(len(goals))]
 
-    fig, ax = plt.subplots(figsize=(6.4, 5.6))
+    fig = new_figure(figsize=(6.4, 5.6))
+    ax = fig.add_subplot()
     for table in (MAIN_TABLE, SIDE_TABLE):
         _rect(ax, table.xy_bounds, facecolor="#e9dcc6", edgecolor="#8c7455", lw=1.2, zorder=0)
     for plate in WORKSPACE_PLATES:
@@ -113,7 +117,7 @@ def plot_topdown(
     duration = float(t[-1]) if len(t) else 0.0
     step = time_mark_step(duration)
     if len(ee):
-        norm = plt.Normalize(0.0, max(duration, 1e-9))
+        norm = Normalize(0.0, max(duration, 1e-9))
         for seg in _indexed_segments(ee):
             pts = ee[seg]
             if len(pts) > 1:
@@ -121,7 +125,7 @@ def plot_topdown(
                                     norm=norm, lw=2.0, zorder=4)
                 lc.set_array(t[seg][:-1])
                 ax.add_collection(lc)
-        sm = plt.cm.ScalarMappable(norm=norm, cmap="viridis")
+        sm = ScalarMappable(norm=norm, cmap="viridis")
         fig.colorbar(sm, ax=ax, shrink=0.7, pad=0.02).set_label("robot EE time (s)", fontsize=8)
         ax.plot(*ee[0], "o", color="#1b7837", ms=6, zorder=6, label="robot EE start")
         _time_marks(ax, t, ee, step, "#333333", "{:g}s")
@@ -135,7 +139,7 @@ def plot_topdown(
         w = np.asarray(waypoints, dtype=np.float64)
         ax.plot(w[:, 0], w[:, 1], ":", color="#d95f02", lw=1.0, marker="x", ms=5, zorder=5,
                 label="user waypoints")
-    colors = plt.get_cmap("Set1")
+    colors = matplotlib.colormaps["Set1"]
     for i, (g, lab) in enumerate(zip(goals, labels)):
         _rect(ax, (g[0] - GOAL_HALF, g[0] + GOAL_HALF, g[1] - GOAL_HALF, g[1] + GOAL_HALF),
               facecolor=colors(i % 9), edgecolor="black", lw=0.8, alpha=0.85, zorder=5)
@@ -158,14 +162,14 @@ def plot_topdown(
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     ax.legend(fontsize=7, loc="best", framealpha=0.85)
-    ax.set_title("\n".join(textwrap.wrap(title, 90)), fontsize=8)
+    lines = textwrap.wrap(title, 90)
+    if outcome:
+        lines.insert(0, f"Outcome: {outcome}")
+    ax.set_title("\n".join(lines), fontsize=8)
     ax.text(0.01, 0.01, f"time marks every {step:g} s", transform=ax.transAxes, fontsize=6,
             color="#555555")
     fig.tight_layout()
-    path = Path(path)
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
 
 
 def _indexed_segments(xy: np.ndarray, *, jump: float = TELEPORT_JUMP) -> list[np.ndarray]:

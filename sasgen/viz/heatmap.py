@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import os
 
+from sasgen.viz.figures import new_figure, save_figure
+
 __all__ = ["save_archive_heatmap"]
 
 
@@ -17,20 +19,26 @@ def save_archive_heatmap(
     vmin: float | None = None,
     vmax: float | None = None,
 ) -> str:
-    """Saves a heatmap PNG of a 2-D grid archive and returns its path."""
-    import matplotlib
+    """Saves a heatmap PNG of a 2-D grid archive and returns its path.
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    Args:
+        archive: A 2-D pyribs ``GridArchive``.
+        path: PNG path.
+        title: Figure title.
+        measure_names: Axis labels.
+        objective_name: Colour-bar label: what the objective is, with its unit
+            (:func:`sasgen.report.domain_info.objective_label` gives it per domain).
+        vmin: Lower end of the colour scale (default: the archive's minimum).
+        vmax: Upper end of the colour scale (default: the archive's maximum).
+    """
     from ribs.visualize import grid_archive_heatmap
 
-    fig, ax = plt.subplots(figsize=(6, 4.5))
+    fig = new_figure(figsize=(6, 4.5))
+    ax = fig.add_subplot()
     grid_archive_heatmap(archive, ax=ax, vmin=vmin, vmax=vmax, cmap="magma", aspect="auto",
                          cbar_kwargs={"label": objective_name})
     ax.set_xlabel(measure_names[0])
     ax.set_ylabel(measure_names[1])
     ax.set_title(title)
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return os.fspath(path)
+    return os.fspath(save_figure(fig, path))
