@@ -373,19 +373,25 @@ def _draw_goal_labels(draw, camera: Camera, goals: np.ndarray, labels: Sequence[
         return
     tops = np.asarray(goals, dtype=np.float64).reshape(-1, 3) + np.array([0.0, 0.0, GOAL_HALF])
     uv, front = project_points(camera, tops, width=width, height=height)
+    placed: list[tuple[int, int, int, int]] = []
     for i, (label, (u, v), ok) in enumerate(zip(labels, uv, front)):
         if not ok or not np.isfinite([u, v]).all():
             continue
         rgb = tuple(int(255 * c) for c in _GOAL_COLORS[i % len(_GOAL_COLORS)][:3])
         x0, y0, x1, y1 = draw.textbbox((0, 0), label)
         w, h = x1 - x0, y1 - y0
-        # Above the cube, shifted left / right in turn so that neighbouring goals stay readable.
+        # Above the cube, shifted left / right in turn; a label that would cover an earlier
+        # one (goals close together) goes higher up.
         shift = w / 4 if i % 2 else -w / 4
         lx = int(np.clip(u - w / 2 + shift, 2, width - w - 3))
-        ly = int(np.clip(v - h - 12, TEXT_BAND, height - TEXT_BAND - h - 2))
+        ly = int(v - h - 12)
+        while any(lx - 2 <= bx1 and bx0 <= lx + w + 2 and ly - 2 <= by1 and by0 <= ly + h + 2
+                  for bx0, by0, bx1, by1 in placed) and ly > TEXT_BAND:
+            ly -= h + 6
+        ly = int(np.clip(ly, TEXT_BAND, height - TEXT_BAND - h - 2))
+        placed.append((lx - 2, ly - 2, lx + w + 2, ly + h + 2))
         draw.line([(u, v), (lx + w / 2, ly + h + 2)], fill=rgb, width=1)
-        draw.rectangle([lx - 2, ly - 2, lx + w + 2, ly + h + 2], fill=(255, 255, 255),
-                       outline=rgb)
+        draw.rectangle(placed[-1], fill=(255, 255, 255), outline=rgb)
         draw.text((lx - x0, ly - y0), label, fill=(0, 0, 0))
 
 
