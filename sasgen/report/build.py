@@ -2,8 +2,8 @@
 
 :func:`build_report` reads the FINISHED job runs (no sweep parents, no report runs), groups them
 by domain, algorithm and budget (runs of different budgets are never averaged together unless
-``pool_budgets=true``, and either way a warning names them) and writes, to ``out`` and as artifacts ``report/`` of a new ``report``
-run in the (first) experiment:
+``pool_budgets=true``, and either way a warning names them) and writes, to ``out`` and as
+artifacts ``report/`` of a new ``report`` run in the (first) experiment:
 
 =============================  ==================================================================
 ``qd_table.md`` / ``.csv``     final QD-score, normalized QD-score, coverage, best objective

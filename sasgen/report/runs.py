@@ -254,7 +254,10 @@ def _budget_key(budget: int | None) -> tuple[int, int]:
 
 def _with_budget(label: str, budget: int | None) -> str:
     """``cma_mae`` -> ``cma_mae (budget=300)``; ``cma_mae (reg_coeff=0.0)`` ->
-    ``cma_mae (reg_coeff=0.0, budget=300)``."""
+    ``cma_mae (reg_coeff=0.0, budget=300)``; a label that names its budget already
+    (``group_by=[budget]``) stays as it is."""
+    if "budget=" in label:
+        return label
     text = f"budget={'?' if budget is None else budget}"
     if label.endswith(")") and " (" in label:
         return f"{label[:-1]}, {text})"

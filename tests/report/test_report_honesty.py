@@ -97,6 +97,10 @@ def test_group_by_labels_get_the_budget_inside_the_brackets():
     labels = [g.label for g in group_runs(runs)]
     assert labels[:2] == ["cma_mae (reg_coeff=1.0, budget=300)",
                           "cma_mae (reg_coeff=1.0, budget=600)"]
+    for r in runs:  # group_by=[budget] (the CPU study) already names it
+        r.label = f"{r.algo} (budget={r.budget})"
+    assert [g.label for g in group_runs(runs)][:2] == ["cma_mae (budget=300)",
+                                                       "cma_mae (budget=600)"]
 
 
 def test_pooling_on_request_says_so():
