@@ -3,6 +3,7 @@
 #   python -m sasgen.report experiment=<name> [tracking_uri=...] [out=reports/<name>]
 #   python -m sasgen.report.surrogate_table experiment=<name>
 #   python -m sasgen.report.replay run_id=<id> [best | cell=i,j | measures=m1,m2]
+#   python -m sasgen.report.explore run_id=<id> [top=K]
 report:
   tracking_uri: sqlite:///mlflow.db
   out: null              # default reports/<experiment>
@@ -34,3 +35,21 @@ replay:
     width: 480
     height: 360
     trail: 40
+explore:
+  tracking_uri: sqlite:///mlflow.db
+  out: null              # default reports/explore/<run_id>
+  top: 10                # pre-render the 10 highest-objective (most challenging) elites ...
+  blocks: true           # ... and the best elite of each downsample block
+  downsample_dims: []    # empty = the domain's downsample_dims over the final archive
+  log_to_mlflow: true    # the page goes under explorer/ of the explored run
+  eval:
+    kind: local          # dask: replays and pictures on Dask workers in parallel
+    chunk_size: 1
+    timeout_s: 60.0
+  gif:
+    enabled: true
+    frames: 24
+    fps: 8
+    width: 320
+    height: 240
+    trail: 30

@@ -11,6 +11,7 @@ run in the (first) experiment:
 ``qd_curves.png`` / ``.csv``   QD-score vs evaluations, mean ± SE band per algorithm and domain
 ``heatmaps.png``               final archives, algorithms × domains (Fig. 8-9); also one
                                ``heatmaps_<domain>.png`` per domain
+``heatmaps.html``              the same heatmaps, each linking to its run's scenario explorer
 ``surrogate_logged.md/.csv``   final logged ``surrogate/...`` errors of SAS / DSAS runs
 ``README.md``                  index of the above with the run list
 =============================  ==================================================================
@@ -195,6 +196,14 @@ def build_report(cfg: DictConfig, *, client=None) -> ReportOutcome:
             files.append(plot_heatmap_grid(sub, out / f"heatmaps_{domain}.png",
                                            scale=str(cfg.heatmap_scale),
                                            title=f"Final archives, {domain_of(domain)}"))
+        # The same heatmaps, each a link to its run's scenario explorer (sasgen.report.explore).
+        from sasgen.report.explore_links import write_heatmap_index
+
+        files.append(write_heatmap_index(client, panels, groups, how=str(cfg.heatmap_run),
+                                         path=out / "heatmaps.html", title=f"Final archives "
+                                         f"({title}, {cfg.heatmap_run} run)",
+                                         tracking_uri=str(cfg.tracking_uri),
+                                         scale=str(cfg.heatmap_scale)))
     index = out / "README.md"
     index.write_text(_index(title, groups, files))
     files.insert(0, index)

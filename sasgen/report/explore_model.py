@@ -1,0 +1,371 @@
+"""The scenario explorer's page model: which elites are rendered and what the page shows of each.
+
+Everything here is pure (no simulation, no MLflow): :mod:`sasgen.report.explore` fetches the
+run, replays the selected elites and fills the model; the page template draws it.
+
+Selection (:func:`select_cells`): the ``top`` elites with the highest objective (the value the
+search maximises, so the most challenging scenarios: slowest, or timed out) and, per block of
+the downsample grid (the domain's ``downsample_dims`` over the final archive, the blocks from
+which SAS / DSAS pick the scenarios they evaluate, paper Sec. 4), the block's highest-objective
+elite. Ties go to the lower flat cell index, so the choice is deterministic.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import types
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from sasgen.qd.downsample import block_index
+
+__all__ = [
+    "MEASURE_LABELS",
+    "Selection",
+    "block_dims",
+    "cell_colors",
+    "objective_label",
+    "outcome_lines",
+    "page_model",
+    "replay_command",
+    "scenario_params",
+    "select_cells",
+]
+
+#: Human-readable label and unit of every final-archive measure (paper Sec. 5, App. D).
+MEASURE_LABELS: dict[str, tuple[str, str]] = {
+    "goal_distance": ("distance between the two goals", "m"),
+    "variation": ("user waypoint disturbance (norm)", "m"),
+    "min_goal_distance": ("minimum distance between goals", "m"),
+    "max_wrong_goal_prob": ("max. probability of a wrong goal", ""),
+    "robot_path_length": ("robot path length", "m"),
+    "total_wait_time": ("total wait time", "s"),
+}
+
+
+@dataclasses.dataclass(frozen=True)
+class Selection:
+    """One elite the explorer renders.
+
+    Attributes:
+        row: Its row in the archive data frame.
+        index: Flat cell index.
+        cell: Grid indices.
+        reasons: Why it was chosen (``"top 1"``, ``"block 2,3"``; several when it is both).
+    """
+
+    row: int
+    index: int
+    cell: tuple[int, ...]
+    reasons: tuple[str, ...]
+
+
+def block_dims(downsample_dims: Sequence[int], final_dims: Sequence[int]) -> tuple[int, ...]:
+    """The downsample grid over the final archive: the domain's first ``len(final_dims)`` dims.
+
+    The collaboration domains' search archive adds three one-cell "which region" measures
+    after the two final ones (App. D.2), so only the leading dims apply to the final archive.
+
+    Raises:
+        ValueError: When there are fewer downsample dims than final dims or one is < 1.
+    """
+    if len(downsample_dims) < len(final_dims):
+        raise ValueError(f"downsample_dims {list(downsample_dims)} needs one entry per final "
+                         f"archive dim {list(final_dims)}")
+    out = tuple(int(d) for d in downsample_dims[: len(final_dims)])
+    if any(d < 1 for d in out):
+        raise ValueError(f"downsample_dims must be >= 1, got {list(downsample_dims)}")
+    return out
+
+
+def _grid(dims: Sequence[int]) -> Any:
+    """The final archive's grid as :func:`~sasgen.qd.downsample.block_index` reads an archive."""
+    dims = tuple(int(d) for d in dims)
+    return types.SimpleNamespace(
+        dims=dims,
+        int_to_grid_index=lambda idx: np.stack(np.unravel_index(np.asarray(idx), dims), axis=1))
+
+
+def select_cells(
+    archive: pd.DataFrame,
+    *,
+    dims: Sequence[int],
+    top: int,
+    downsample_dims: Sequence[int] | None,
+) -> list[Selection]:
+    """The elites to pre-render: the ``top`` highest objectives, then one per downsample block.
+
+    Args:
+        archive: The final archive (pyribs ``ArchiveDataFrame`` columns ``index``,
+            ``objective``).
+        dims: Final-archive cells per measure.
+        top: How many of the highest-objective elites (>= 0).
+        downsample_dims: Downsample grid over the final archive (see :func:`block_dims`);
+            None renders no block elites.
+
+    Returns:
+        The selections, top-ranked first (by rank), then the block elites in row-major block
+        order; an elite chosen for both reasons appears once, with both reasons.
+
+    Raises:
+        ValueError: When ``top`` is negative.
+    """
+    if top < 0:
+        raise ValueError(f"top must be >= 0, got {top}")
+    if archive.empty:
+        return []
+    dims = tuple(int(d) for d in dims)
+    index = archive["index"].to_numpy(dtype=np.int64)
+    objective = archive["objective"].to_numpy(dtype=np.float64)
+    # Highest objective first, ties by cell index.
+    order = np.lexsort((index, -objective))
+    reasons: dict[int, list[str]] = {}
+    for rank, row in enumerate(order[:top], start=1):
+        reasons.setdefault(int(row), []).append(f"top {rank}")
+    if downsample_dims is not None:
+        ddims = tuple(int(d) for d in downsample_dims)
+        block = block_index(_grid(dims), index, ddims)
+        seen: set[int] = set()
+        for row in order[np.argsort(block[order], kind="stable")]:
+            b = int(block[row])
+            if b in seen:
+                continue
+            seen.add(b)
+            label = ",".join(str(int(v)) for v in np.unravel_index(b, ddims))
+            reasons.setdefault(int(row), []).append(f"block {label}")
+    return [Selection(row=row, index=int(index[row]),
+                      cell=tuple(int(v) for v in np.unravel_index(int(index[row]), dims)),
+                      reasons=tuple(r)) for row, r in reasons.items()]
+
+
+def objective_label(kind: str, *, objective: str = "time", max_time: float) -> dict[str, str]:
+    """What the objective means: ``label``, ``unit`` and a one-line ``meaning``.
+
+    Args:
+        kind: Domain kind (``teleop`` or ``collab``).
+        objective: The collaboration objective (``time`` or ``team_performance``, App. I).
+        max_time: The episode's time limit in seconds.
+    """
+    if kind == "teleop":
+        return {"label": "time to reach the user's goal", "unit": "s",
+                "meaning": f"Episode time until the end effector reaches the user's goal; "
+                           f"higher is a slower, more challenging scenario, {max_time:g} s "
+                           f"means the goal was never reached (time-out)."}
+    if objective == "team_performance":
+        return {"label": f"team performance ({max_time:g} s − completion time)", "unit": "s",
+                "meaning": "Higher is a faster team (App. I: scenarios of high team "
+                           "performance)."}
+    return {"label": "team completion time", "unit": "s",
+            "meaning": f"Time until the human and the robot have finished all goals; higher is "
+                       f"a worse collaboration, {max_time:g} s means the episode timed out."}
+
+
+def replay_command(run_id: str, cell: Sequence[int], *, tracking_uri: str | None = None) -> str:
+    """The ``sasgen.report.replay`` command that re-simulates one cell's elite."""
+    cmd = f"python -m sasgen.report.replay run_id={run_id} cell={','.join(map(str, cell))}"
+    if tracking_uri and tracking_uri != "sqlite:///mlflow.db":
+        cmd += f" tracking_uri={tracking_uri}"
+    return cmd
+
+
+def _param(name: str, unit: str, raw: float, simulated: float | None) -> dict[str, Any]:
+    return {"name": name, "unit": unit, "raw": float(raw),
+            "simulated": None if simulated is None else float(simulated)}
+
+
+def scenario_params(
+    kind: str, solution: Sequence[float], simulated: Sequence[float] | None = None
+) -> list[dict[str, Any]]:
+    """The scenario parameters θ by name, raw (as archived) and as simulated.
+
+    Teleoperation (paper Sec. 5.1): the user's goal G1, the distractor G2 and the five waypoint
+    disturbances; simulated = after clipping. Collaboration (Sec. 5.2): the three goals in the
+    human's visiting order (the dead entries θ[0], θ[3], θ[6] are left out) and, for the
+    human-policy search (App. G.2), the softmax inverse temperature (log10) and the velocity
+    coefficient; simulated = after the MIQP repair / clipping.
+
+    Args:
+        kind: Domain kind.
+        solution: The raw solution.
+        simulated: The solution actually simulated (``ScenarioResult.scenario``), if known.
+    """
+    raw = np.asarray(solution, dtype=np.float64)
+    sim = None if simulated is None else np.asarray(simulated, dtype=np.float64)
+
+    def s(i: int) -> float | None:
+        return None if sim is None or i >= len(sim) else float(sim[i])
+
+    out = []
+    if kind == "teleop":
+        names = ["G1 (user goal) x", "G1 (user goal) y", "G2 (distractor) x",
+                 "G2 (distractor) y"] + [f"waypoint {k} y offset" for k in range(1, 6)]
+        for i, name in enumerate(names[: len(raw)]):
+            out.append(_param(name, "m", raw[i], s(i)))
+        return out
+    for g in range(3):
+        for axis, i in (("x", 3 * g + 1), ("y", 3 * g + 2)):
+            if i < len(raw):
+                out.append(_param(f"goal {g + 1} {axis}", "m", raw[i], s(i)))
+    if len(raw) >= 11:
+        out.append(_param("human inverse temperature (log10)", "", raw[9], s(9)))
+        out.append(_param("human velocity coefficient", "", raw[10], s(10)))
+    return out
+
+
+def outcome_lines(
+    kind: str, *, ok: bool, reason: str, objective: float, info: Mapping[str, Any],
+    max_time: float,
+) -> list[str]:
+    """What happened in the replayed episode, headline first.
+
+    Args:
+        kind: Domain kind.
+        ok: The replay succeeded.
+        reason: Its failure reason.
+        objective: The replayed objective.
+        info: ``ScenarioResult.info``.
+        max_time: The episode's time limit in seconds.
+    """
+    if not ok:
+        return [f"replay failed: {reason}"]
+    if kind == "teleop":
+        if info.get("reached_goal"):
+            lines = [f"reached the user's goal at t = {objective:.3f} s"]
+        else:
+            lines = [f"timed out at {max_time:g} s: the user's goal was never reached"]
+        if "final_belief_goal0" in info:
+            lines.append(f"final belief in the user's goal: {float(info['final_belief_goal0']):.3f}")
+        return lines
+    t = float(info.get("time", objective))
+    lines = [f"timed out at {t:.3f} s: not all goals done" if info.get("timed_out")
+             else f"all goals done at t = {t:.3f} s"]
+    n_sc = int(info.get("replans_self_collision", 0))
+    n_jl = int(info.get("replans_joint_limit", 0))
+    lines.append(f"robot self-collision: {n_sc} replan(s)" if n_sc else "no robot self-collision")
+    if n_jl:
+        lines.append(f"joint-limit replans: {n_jl}")
+    if "human_wait_time" in info:
+        lines.append(f"waiting: human {float(info['human_wait_time']):.2f} s, robot "
+                     f"{float(info.get('robot_wait_time', 0.0)):.2f} s")
+    if info.get("robot_goal_order"):
+        lines.append("robot goal order: " + " → ".join(f"G{int(g) + 1}"
+                                                        for g in info["robot_goal_order"]))
+    return lines
+
+
+def cell_colors(values: np.ndarray, *, vmin: float, vmax: float, cmap: str = "magma") -> list[str]:
+    """Hex colours of objective values on a fixed scale (the report heatmaps' colour map)."""
+    import matplotlib
+
+    cm = matplotlib.colormaps[cmap]
+    span = vmax - vmin if vmax > vmin else 1.0
+    rgba = cm(np.clip((np.asarray(values, dtype=np.float64) - vmin) / span, 0.0, 1.0))
+    return [matplotlib.colors.to_hex(c) for c in rgba]
+
+
+def _finite(v: float) -> float | None:
+    return float(v) if math.isfinite(v) else None
+
+
+def _json_safe(obj: Any) -> Any:
+    """``obj`` with non-finite floats as None and tuples / arrays as lists (strict JSON)."""
+    if isinstance(obj, Mapping):
+        return {str(k): _json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple, np.ndarray)):
+        return [_json_safe(v) for v in obj]
+    if isinstance(obj, (bool, np.bool_)):
+        return bool(obj)
+    if isinstance(obj, (int, np.integer)):
+        return int(obj)
+    if isinstance(obj, (float, np.floating)):
+        return _finite(float(obj))
+    return obj
+
+
+def page_model(
+    archive: pd.DataFrame,
+    *,
+    run: Mapping[str, Any],
+    dims: Sequence[int],
+    ranges: Sequence[Sequence[float]],
+    measure_names: Sequence[str],
+    objective: Mapping[str, str],
+    objective_range: Sequence[float],
+    selections: Sequence[Selection],
+    scenarios: Mapping[int, Mapping[str, Any]],
+    tracking_uri: str | None = None,
+    cmap: str = "magma",
+) -> dict[str, Any]:
+    """The JSON document the explorer page draws.
+
+    Args:
+        archive: The final archive.
+        run: Run facts shown in the header (``run_id``, ``algo``, ``domain``, ``seed``, ...).
+        dims: Final-archive cells per measure.
+        ranges: ``(low, high)`` per measure.
+        measure_names: Final-archive measure names.
+        objective: :func:`objective_label` of the domain.
+        objective_range: The colour scale ``(min, max)``.
+        selections: The rendered elites (:func:`select_cells`).
+        scenarios: Per rendered flat index: ``params``, ``outcome``, ``check``, ``verdict``,
+            ``images`` (keys into the page's image table) and ``info``.
+        tracking_uri: Shown in the copy-able replay commands.
+        cmap: Colour map of the heatmap.
+
+    Returns:
+        ``{"run", "archive", "cells", "scenarios", "counts"}``; ``cells`` lists every elite
+        with its numbers, colour, replay command and whether it is rendered.
+    """
+    run_id = str(run["run_id"])
+    vmin, vmax = (float(v) for v in objective_range)
+    index = archive["index"].to_numpy(dtype=np.int64)
+    obj = archive["objective"].to_numpy(dtype=np.float64)
+    mcols = sorted((c for c in archive.columns
+                    if c.startswith("measures_") and c[9:].isdigit()), key=lambda c: int(c[9:]))
+    meas = archive[mcols].to_numpy(dtype=np.float64)
+    seeds = archive["seed"].to_numpy(dtype=np.int64) if "seed" in archive else np.zeros(len(obj),
+                                                                                        np.int64)
+    colors = cell_colors(obj, vmin=vmin, vmax=vmax, cmap=cmap)
+    reasons = {s.index: list(s.reasons) for s in selections}
+    cells = []
+    for r in range(len(archive)):
+        cell = [int(v) for v in np.unravel_index(int(index[r]), tuple(dims))]
+        cells.append({
+            "index": int(index[r]), "cell": cell, "objective": float(obj[r]),
+            "measures": [float(v) for v in meas[r]], "seed": int(seeds[r]),
+            "color": colors[r], "rendered": int(index[r]) in scenarios,
+            "reasons": reasons.get(int(index[r]), []),
+            "replay": replay_command(run_id, cell, tracking_uri=tracking_uri),
+        })
+    verdicts = [str(s.get("verdict")) for s in scenarios.values()]
+    labels = []
+    for name in measure_names:
+        text, unit = MEASURE_LABELS.get(name, (name, ""))
+        labels.append(f"{name}: {text}" + (f" ({unit})" if unit else ""))
+    n_cells = int(np.prod([int(d) for d in dims]))
+    from matplotlib import colormaps
+    from matplotlib.colors import to_hex
+
+    return _json_safe({
+        "run": dict(run),
+        "archive": {
+            "dims": [int(d) for d in dims],
+            "ranges": [[float(lo), float(hi)] for lo, hi in ranges],
+            "measure_names": list(measure_names), "measure_labels": labels,
+            "objective": dict(objective), "vmin": vmin, "vmax": vmax,
+            "colorbar": [to_hex(colormaps[cmap](x)) for x in np.linspace(0, 1, 11)],
+            "elites": len(archive), "cells": n_cells,
+            "coverage": len(archive) / n_cells if n_cells else 0.0,
+            "objective_max": _finite(float(obj.max())) if len(obj) else None,
+            "objective_mean": _finite(float(obj.mean())) if len(obj) else None,
+        },
+        "cells": cells,
+        "scenarios": {str(k): dict(v) for k, v in scenarios.items()},
+        "order": [s.index for s in selections if s.index in scenarios],
+        "counts": {"rendered": len(scenarios), "exact": verdicts.count("exact"),
+                   "mismatch": verdicts.count("mismatch"), "failed": verdicts.count("failed")},
+    })
