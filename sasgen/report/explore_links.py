@@ -93,9 +93,9 @@ def write_heatmap_index(
                     continue
                 png = plot_heatmap_grid([panel], Path(tmp) / f"{len(rows)}_{k}.png",
                                         scale=scale)
-                img = ('<img alt="final archive of run {0}" src="data:image/png;base64,{1}">'
-                       .format(html.escape(run.run_id), base64.b64encode(png.read_bytes())
-                               .decode("ascii")))
+                data = base64.b64encode(png.read_bytes()).decode("ascii")
+                img = (f'<img alt="final archive of run {html.escape(run.run_id)}" '
+                       f'src="data:image/png;base64,{data}">')
                 href, built = explorer_link(client, run, tracking_uri)
                 if href:
                     body = (f'<a class="explorer" data-run="{html.escape(run.run_id)}" '

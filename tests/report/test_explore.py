@@ -5,13 +5,16 @@ from __future__ import annotations
 import json
 import math
 import re
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import pytest
 from omegaconf import OmegaConf
+from report_support import REPORT_EXPERIMENT
 
-from sasgen.report.config import UsageError, parse_args
+from sasgen.report.build import build_report
+from sasgen.report.config import ReportConfig, UsageError, parse_args
 from sasgen.report.explore import ExploreConfig, build_explorer, explore, main
 from sasgen.report.explore_model import (
     Selection,
@@ -257,3 +260,25 @@ def test_collab_explorer_names_goals_and_outcome(store, tmp_path):
     assert any("self-collision" in line for line in scen["outcome"])
     assert outcome.model["archive"]["measure_names"] == ["min_goal_distance",
                                                          "max_wrong_goal_prob"]
+
+
+def test_report_heatmaps_link_to_the_explorers(store, tmp_path):
+    """``heatmaps.html`` of the report: a built explorer is linked, a missing one is explained."""
+    with_explorer = store.runs[("random", "teleop", 1)]      # the first-seed run of its group
+    without = store.runs[("cma_mae", "teleop", 1)]
+    explore(_cfg(store, with_explorer, tmp_path / "ex", "top=1", "blocks=false",
+                 "gif.enabled=false"))
+    report = build_report(parse_args(ReportConfig, "report", [
+        f"experiment={REPORT_EXPERIMENT}", f"tracking_uri={store.uri}", f"out={tmp_path / 'r'}",
+        "grid_points=20", "log_to_mlflow=false"]))
+    page = report.out / "heatmaps.html"
+    assert page in report.files
+    text = page.read_text()
+    href = re.search(rf'data-run="{with_explorer}" href="([^"]+)"', text).group(1)
+    assert href.startswith("file://") and href.endswith("/explorer/index.html")
+    from urllib.parse import unquote, urlparse
+
+    assert Path(unquote(urlparse(href).path)).read_text().startswith("<!DOCTYPE html>")
+    assert f'data-run="{without}"' not in text
+    assert f"python -m sasgen.report.explore run_id={without}" in text
+    assert text.count("data:image/png;base64,") == 2             # one heatmap per group
