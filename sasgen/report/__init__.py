@@ -9,8 +9,12 @@ Commands (``key=value`` arguments, defaults in ``conf/report.yaml``):
   the paper's Table 1 procedure (:mod:`sasgen.report.surrogate_table`).
 - ``python -m sasgen.report.replay run_id=<id> [best | cell=i,j | measures=m1,m2]``:
   re-simulate an archived elite, check it reproduces, render it (:mod:`sasgen.report.replay`).
+- ``python -m sasgen.report.explore run_id=<id> [top=K]``: the scenario explorer, one
+  self-contained HTML page of the run's archive with pre-rendered, replay-checked scenarios
+  (:mod:`sasgen.report.explore`).
 
 Modules: ``config`` (settings, parser), ``runs`` (MLflow access, grouping), ``stats``,
 ``tables``, ``curves``, ``heatmaps``, ``domain_info``, ``surrogate_eval``, ``publish``,
-``layout`` / ``topdown`` / ``animation`` (replay rendering).
+``layout`` / ``topdown`` / ``animation`` (replay rendering), ``explore_model`` /
+``explore_links`` (the explorer's page model and the report's links to it).
 """

@@ -194,7 +194,8 @@ def _render_all(evaluator: Any, jobs: list[dict[str, Any]]) -> list[dict[str, An
         return []
     client = getattr(evaluator, "client", None)
     if client is not None:
-        return client.gather(client.map(render_scenario, jobs, pure=False))
+        # Scattered first: the recorded trajectories travel as data, not inside the task graph.
+        return client.gather(client.map(render_scenario, client.scatter(jobs), pure=False))
     return [render_scenario(j) for j in jobs]
 
 

@@ -282,3 +282,22 @@ def test_report_heatmaps_link_to_the_explorers(store, tmp_path):
     assert f'data-run="{without}"' not in text
     assert f"python -m sasgen.report.explore run_id={without}" in text
     assert text.count("data:image/png;base64,") == 2             # one heatmap per group
+
+
+def test_dask_renders_the_same_scenarios(store, tmp_path):
+    """``eval.kind=dask``: replays and pictures on workers, the same page model as in-process."""
+    run_id = store.runs[("cma_mae", "teleop", 2)]
+    common = ["top=2", "blocks=false", "log_to_mlflow=false", "gif.frames=3"]
+    local = explore(_cfg(store, run_id, tmp_path / "local", *common))
+    dask = explore(_cfg(store, run_id, tmp_path / "dask", *common, "eval.kind=dask",
+                        "eval.n_workers=2"))
+    assert dask.model["run"]["eval_kind"] == "dask"
+    assert dask.counts == local.counts == {"rendered": 2, "exact": 2, "mismatch": 0, "failed": 0}
+    assert dask.model["order"] == local.model["order"]
+    for k, scen in local.model["scenarios"].items():
+        other = dask.model["scenarios"][k]
+        for key in ("check", "params", "outcome", "images", "used_joints", "verdict"):
+            assert other[key] == scen[key], key
+        wall = {"wall_s"}  # the episode's own wall time differs, every other info value agrees
+        assert {i: v for i, v in other["info"].items() if i not in wall} == \
+            {i: v for i, v in scen["info"].items() if i not in wall}
