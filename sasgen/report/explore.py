@@ -244,6 +244,9 @@ def build_explorer(
     kind = str(run_cfg.domain.kind)
     fa = run_cfg.domain.final_archive
     dims, ranges = [int(d) for d in fa.dims], [[float(v) for v in r] for r in fa.ranges]
+    if len(dims) != 2:
+        raise UsageError(f"run_id: the explorer draws 2-D final archives, this run's has "
+                         f"{len(dims)} measures")
     ddims = None
     if cfg.blocks:
         source = list(cfg.downsample_dims) or list(run_cfg.domain.downsample_dims)
