@@ -20,7 +20,8 @@ checkpoint: true
 
 tracking:
   enabled: true
-  uri: sqlite:///mlflow.db
+  # MLflow store: $MLFLOW_TRACKING_URI when set, else sqlite:///mlflow.db in the launch folder
+  uri: ${oc.env:MLFLOW_TRACKING_URI,sqlite:///mlflow.db}
   experiment: sasgen
 
 hydra:

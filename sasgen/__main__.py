@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import sys
+import textwrap
 from pathlib import Path
 
 import hydra
@@ -15,18 +16,82 @@ CONF_DIR = str(Path(__file__).resolve().parents[1] / "conf")
 
 register_configs()
 
+#: What each config group selects (``--help``); the choices are read from the config folder.
+_GROUPS = {
+    "algo": "search algorithm and its pyribs settings",
+    "domain": "scenario domain and its domain-dependent search settings",
+    "surrogate": "surrogate architecture and training (sas, dsas)",
+    "eval": "where evaluations run",
+    "experiment": "bundles of the paper's studies (override everything above)",
+    "hydra/launcher": "presets of sweep launchers for -m",
+}
+
+_KEYS = (
+    ("seed=N", "run seed (default 0)"),
+    ("budget=N", "real evaluations (default 10000, the paper's)"),
+    ("device=auto|cpu|cuda", "surrogate training and inference"),
+    ("tracking.uri=URI", "MLflow store (default $MLFLOW_TRACKING_URI, else sqlite:///mlflow.db)"),
+    ("tracking.experiment=NAME", "MLflow experiment (default sasgen)"),
+    ("progress=false", "no progress bar"),
+    ("resume=DIR", "continue the run in DIR from its checkpoint"),
+)
+
+_EXAMPLES = (
+    ("python -m sasgen budget=600", "CMA-MAE on teleoperation, 600 evaluations"),
+    ("python -m sasgen algo=dsas domain=collab1 seed=1", "DSAS on collaboration I"),
+    ("python -m sasgen -m algo=random,cma_mae domain=teleop seed=1,2 budget=300",
+     "a sweep of 4 runs, nested under one MLflow parent run"),
+)
+
+
+def _choices(group: str) -> list[str]:
+    """The YAML choices of a config group (the typed schemas are not choices)."""
+    folder = Path(CONF_DIR) / group
+    return sorted(p.stem for p in folder.glob("*.yaml") if not p.stem.endswith("_schema"))
+
+
+def help_text() -> str:
+    """The text of ``python -m sasgen --help``: description, config groups, keys, examples."""
+    lines = [
+        "usage: python -m sasgen [-m] [group=choice ...] [key=value ...]",
+        "",
+        "Surrogate-assisted generation of human-robot interaction scenarios: quality-diversity",
+        "search (DSAS, SAS, CMA-MAE, MAP-Elites, random search) for scenarios in which a",
+        "simulated robot performs badly. Results go to MLflow and to outputs/<date>/<time>_...",
+        "",
+        "config groups (group=choice):",
+    ]
+    for group, what in _GROUPS.items():
+        choices = _choices(group)
+        if choices:
+            lines.append(f"  {group:<15} {what}")
+            lines += textwrap.wrap(", ".join(choices), width=88, initial_indent=" " * 20,
+                                   subsequent_indent=" " * 20)
+    lines += ["", "common keys (any config value can be overridden as key=value):"]
+    lines += [f"  {k:<26} {what}" for k, what in _KEYS]
+    lines += ["", "examples:"]
+    for cmd, what in _EXAMPLES:
+        lines += [f"  {cmd}", f"      {what}"]
+    lines += ["", "more: --cfg job prints the composed config of the given overrides,",
+              "      --hydra-help lists Hydra's own flags, README.md explains every option.", ""]
+    return "\n".join(lines)
+
 
 @hydra.main(version_base="1.3", config_path=CONF_DIR, config_name="config")
-def main(cfg: DictConfig) -> float:
+def experiment(cfg: DictConfig) -> float:
     """Runs one experiment and returns its final QD-score (for Hydra sweepers)."""
     from sasgen.checkpoint import CheckpointError
-    from sasgen.config import ConfigError
-    from sasgen.run import run
+    from sasgen.config import ConfigError, validate
 
-    hc = HydraConfig.get()
-    overrides = " ".join(hc.overrides.task)
-    multirun = hc.mode is not None and hc.mode.name == "MULTIRUN"
     try:
+        # Before the heavy imports (pyribs, torch, pybullet, mlflow: seconds): a bad value fails
+        # at once, with one line naming its key.
+        validate(cfg, check_services=True)
+        from sasgen.run import run
+
+        hc = HydraConfig.get()
+        overrides = " ".join(hc.overrides.task)
+        multirun = hc.mode is not None and hc.mode.name == "MULTIRUN"
         result = run(cfg, output_dir=hc.runtime.output_dir,
                      tags={"hydra_overrides": overrides,
                            "hydra_job": str(hc.job.num) if multirun else "single"},
@@ -36,6 +101,14 @@ def main(cfg: DictConfig) -> float:
         print(f"sasgen: error: {exc}", file=sys.stderr)
         sys.exit(2)
     return float(result.metrics.get("archive/qd_score", 0.0))
+
+
+def main() -> None:
+    """The ``sasgen`` command: ``--help`` / ``-h`` print :func:`help_text`, all else goes to Hydra."""
+    if any(a in ("-h", "--help") for a in sys.argv[1:]):
+        print(help_text())
+        return
+    experiment()
 
 
 if __name__ == "__main__":

@@ -193,7 +193,8 @@ class TrackingConfig:
     """Experiment tracking (MLflow by default)."""
 
     enabled: bool = True
-    uri: str = "sqlite:///mlflow.db"
+    # MLflow's own variable when it is set, else a sqlite file in the launch folder.
+    uri: str = "${oc.env:MLFLOW_TRACKING_URI,sqlite:///mlflow.db}"
     experiment: str = "sasgen"
     run_name: str | None = None
 

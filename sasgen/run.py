@@ -23,16 +23,22 @@ from sasgen.checkpoint import config_fingerprint, load_checkpoint, save_checkpoi
 from sasgen.config import AlgoKind, ConfigError, validate
 from sasgen.domains import Domain, build_domain
 from sasgen.eval import build_evaluator
+from sasgen.eval.base import with_progress
 from sasgen.threads import apply_threads, job_threads
 from sasgen.tracking import JsonlSink, Progress, Sink, Tracker
 from sasgen.tracking.base import flatten
 
-__all__ = ["run", "build_algorithm", "RunResult", "PARENT_RUN_ENV"]
+__all__ = ["run", "build_algorithm", "end_of_run_message", "RunResult", "PARENT_RUN_ENV", "ITR_METRIC",
+           "UNUSED_KEYS"]
 
 log = logging.getLogger("sasgen")
 
 #: Environment variable through which a sweep's parent MLflow run reaches its jobs.
 PARENT_RUN_ENV = "SASGEN_PARENT_RUN_ID"
+#: The outer iteration, logged as a metric of its own: the metric step is the number of real
+#: evaluations so far, so that runs of different batch sizes line up (paper Sec. 5 compares
+#: QD-scores at equal numbers of evaluations).
+ITR_METRIC = "outer_itr"
 
 
 @dataclasses.dataclass
@@ -78,9 +84,45 @@ def _make_sinks(cfg: DictConfig, output_dir: Path, run_id: str | None) -> list[S
     return sinks
 
 
+#: Config keys (and sub-trees) only the surrogate algorithms read.
+_SURROGATE_ONLY = ("surrogate", "algo.inner_itrs", "algo.initial_sols", "algo.downsample",
+                   "domain.downsample_dims")
+#: Only DSAS's gradient arborescence emitters read these.
+_DSAS_ONLY = ("algo.lr", "algo.grad_opt", "algo.normalize_grad", "algo.zero_parent")
+#: Settings of the CMA-ES based emitters (CMA-MAE, SAS, DSAS).
+_ES_ONLY = ("algo.num_emitters", "algo.ranker", "algo.selection_rule", "algo.restart_rule",
+            "domain.x0", "domain.sigma0")
+#: The keys that do not apply to a run, per algorithm (they are not logged as params).
+UNUSED_KEYS: dict[AlgoKind, tuple[str, ...]] = {
+    AlgoKind.random: _SURROGATE_ONLY + _DSAS_ONLY + _ES_ONLY + ("domain.map_elites",),
+    AlgoKind.map_elites: _SURROGATE_ONLY + _DSAS_ONLY + _ES_ONLY + ("algo.batch_size",),
+    AlgoKind.cma_mae: _SURROGATE_ONLY + _DSAS_ONLY + ("domain.map_elites",),
+    AlgoKind.sas: _DSAS_ONLY + ("domain.map_elites",),
+    AlgoKind.dsas: ("domain.map_elites",),
+}
+#: Settings of Dask evaluation only.
+_DASK_ONLY = ("eval.address", "eval.scheduler_file", "eval.n_workers", "eval.dashboard",
+              "eval.host")
+
+
 def _params(cfg: DictConfig) -> dict:
-    """The run's MLflow params: the flattened, resolved config."""
-    return flatten(OmegaConf.to_container(cfg, resolve=True, enum_to_str=True))
+    """The run's MLflow params: the flattened, resolved config, less what does not apply.
+
+    Left out: the settings the run's algorithm never reads (:data:`UNUSED_KEYS`: no
+    ``surrogate.*`` for the model-free baselines), the Dask settings of a local run, and the
+    empty sub-config of the other domain kind (``domain.collab`` of a teleop run).
+    """
+    flat = flatten(OmegaConf.to_container(cfg, resolve=True, enum_to_str=True))
+    unused = UNUSED_KEYS[AlgoKind(cfg.algo.kind)]
+    if str(cfg.eval.kind) != "dask":
+        unused += _DASK_ONLY
+
+    def applies(key: str, value: Any) -> bool:
+        if key in ("domain.teleop", "domain.collab") and value is None:
+            return False
+        return not any(key == u or key.startswith(u + ".") for u in unused)
+
+    return {k: v for k, v in flat.items() if applies(k, v)}
 
 
 def _replay_local_record(sink: Sink, cfg: DictConfig, output_dir: Path, itr: int) -> None:
@@ -95,7 +137,7 @@ def _replay_local_record(sink: Sink, cfg: DictConfig, output_dir: Path, itr: int
         for line in path.read_text().splitlines():
             row = json.loads(line)
             step = int(row.pop("step"))
-            if step <= itr:
+            if row.get(ITR_METRIC, 0) <= itr:
                 sink.log_metrics({k: float(v) for k, v in row.items() if v is not None}, step)
 
 
@@ -144,6 +186,18 @@ def _write_artifacts(algo: SearchAlgorithm, cfg: DictConfig, output_dir: Path) -
     if extra is not None:
         out.extend(extra(output_dir))
     return out
+
+
+def end_of_run_message(algo: SearchAlgorithm, metrics: dict[str, float], output_dir: Path,
+                       where: list[str]) -> str:
+    """The end-of-run lines: results, the run folder, and where the tracked run is and how to
+    open it (the MLflow run id, its experiment and the UI address of the run)."""
+    lines = [f"done: {algo.evals} evaluations ({algo.failed} failed), QD-score "
+             f"{metrics['archive/qd_score']:.2f}, coverage {metrics['archive/coverage']:.3f}",
+             f"run folder: {output_dir}"]
+    for text in where:
+        lines.extend(text.splitlines())
+    return "\n  ".join(lines)
 
 
 class _Terminated(KeyboardInterrupt):
@@ -216,7 +270,7 @@ def run(
                           "threads": str(threads), "threads_source": threads_source,
                           **(tags or {})})
         if not algo.itr:
-            tracker.log_metrics(algo.metrics(), step=0)
+            tracker.log_metrics({**algo.metrics(), ITR_METRIC: 0}, step=0)
     else:
         tracker.set_tags({"resumed_at_itr": algo.itr, "status": "running",
                           "threads": str(threads), "threads_source": threads_source})
@@ -229,21 +283,23 @@ def run(
     status = "FAILED"
     previous_sigterm = _catch_sigterm()
     try:
-        with build_evaluator(cfg.eval, cfg.domain) as evaluator:
+        with progress.logging(), build_evaluator(cfg.eval, cfg.domain) as evaluator:
+            evaluator = with_progress(evaluator, progress.advance if progress.active else None,
+                                      chunk=int(cfg.eval.chunk_size))
             while not algo.done:
-                before = algo.evals
                 metrics = algo.iterate(evaluator)
                 metrics["time/checkpoint_s"] = checkpoint_s
+                metrics[ITR_METRIC] = algo.itr
                 # Metrics first, then the checkpoint: a run killed in between redoes (and
                 # re-logs, identically) this iteration instead of losing its metrics.
-                tracker.log_metrics(metrics, step=algo.itr)
+                tracker.log_metrics(metrics, step=algo.evals)
                 if cfg.checkpoint:
                     t0 = time.perf_counter()
                     save_checkpoint(output_dir, {"algo": algo, "run_id": run_id,
                                                  "fingerprint": fingerprint})
                     checkpoint_s = time.perf_counter() - t0
-                progress.update(algo.evals - before, qd=metrics["archive/qd_score"],
-                                cov=metrics["archive/coverage"])
+                progress.set(algo.evals, qd=metrics["archive/qd_score"],
+                             cov=metrics["archive/coverage"])
                 if not progress.active and algo.itr % 10 == 0:
                     log.info("itr %d: %d/%d evals, QD-score %.2f, coverage %.3f, %d failed",
                              algo.itr, algo.evals, algo.budget, metrics["archive/qd_score"],
@@ -253,9 +309,6 @@ def run(
             tracker.log_artifact(path, adir)
         (output_dir / "DONE").write_text(f"{algo.evals} evaluations\n")
         status = "FINISHED"
-        log.info("done: %d evaluations (%d failed), QD-score %.2f, coverage %.3f -> %s",
-                 algo.evals, algo.failed, metrics["archive/qd_score"],
-                 metrics["archive/coverage"], output_dir)
     except KeyboardInterrupt:
         status = "KILLED"
         raise
@@ -265,4 +318,5 @@ def run(
         progress.close()
         tracker.set_tags({"status": status.lower()})
         tracker.finish(status)
+    log.info("%s", end_of_run_message(algo, metrics, output_dir, tracker.where()))
     return RunResult(algorithm=algo, output_dir=output_dir, run_id=run_id, metrics=metrics)

@@ -18,6 +18,7 @@ A LocalCluster's scheduler, workers and dashboard listen on ``host`` (loopback b
 
 from __future__ import annotations
 
+import functools
 import logging
 import os
 from typing import Any
@@ -59,7 +60,7 @@ def _worker_setup() -> None:
 
 
 class DaskEvaluator(Evaluator):
-    """Farms evaluations out to Dask workers.
+    """Farms evaluations out to Dask workers; reports progress as chunks complete.
 
     Args:
         domain_cfg: The domain config.
@@ -72,6 +73,8 @@ class DaskEvaluator(Evaluator):
             ``dashboard`` extra).
         host: Interface the LocalCluster listens on (``127.0.0.1``: this machine only).
     """
+
+    reports_progress = True
 
     def __init__(
         self,
@@ -136,6 +139,9 @@ class DaskEvaluator(Evaluator):
                                seeds[i : i + self._chunk], record, 0.0, pure=False)
             for i in bounds
         ]
+        if self.progress is not None:
+            for i, fut in zip(bounds, futures):
+                fut.add_done_callback(functools.partial(self._chunk_done, len(seeds[i : i + self._chunk])))
         limit = None
         if self._timeout_s > 0:
             # Chunks queue behind each other; allow every chunk its own limit.
@@ -165,6 +171,13 @@ class DaskEvaluator(Evaluator):
             except Exception as exc:  # noqa: BLE001
                 log.error("could not restart workers: %s", exc)
         return results
+
+    def _chunk_done(self, n: int, future: Any) -> None:
+        """A chunk finished (or failed): report its scenarios (Dask calls this in a thread)."""
+        try:
+            self._report(n)
+        except Exception:  # noqa: BLE001 - progress must never break an evaluation
+            log.debug("progress callback failed", exc_info=True)
 
     def _one_by_one(self, chunk: np.ndarray, seeds: np.ndarray, record: bool,
                     exc: BaseException) -> list[ScenarioResult]:

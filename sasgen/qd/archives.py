@@ -51,15 +51,16 @@ def archive_metrics(
 ) -> dict[str, float]:
     """Namespaced archive metrics (`search.md` §8).
 
-    QD-score uses offset 0 (sum of objectives of the elites); the normalized QD-score divides
-    by ``cells * (max_obj - min_obj)`` as the paper's figures do.
+    QD-score uses offset 0 (sum of objectives of the elites). ``qd_score_per_cell_range`` is
+    the paper's normalized QD-score, QD / (cells * (max_obj - min_obj)), as its figures show it;
+    it is not pyribs' ``norm_qd_score`` (QD / cells), hence the name.
     """
     stats = archive.stats
     lo, hi = objective_range
     cells = archive.cells
     metrics = {
         f"{prefix}/qd_score": float(stats.qd_score),
-        f"{prefix}/norm_qd_score": float(stats.qd_score) / (cells * (hi - lo)),
+        f"{prefix}/qd_score_per_cell_range": float(stats.qd_score) / (cells * (hi - lo)),
         f"{prefix}/coverage": float(stats.coverage),
         f"{prefix}/num_elites": float(stats.num_elites),
     }

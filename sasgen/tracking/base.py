@@ -46,6 +46,10 @@ class Sink:
 
     def finish(self, status: str) -> None: ...
 
+    def where(self) -> str | None:
+        """Where the sink keeps the run and how to look at it, for the end-of-run message."""
+        return None
+
 
 class MemorySink(Sink):
     """Keeps everything in memory (tests)."""
@@ -130,6 +134,18 @@ class Tracker:
 
     def finish(self, status: str = "FINISHED") -> None:
         self._each("finish", status)
+
+    def where(self) -> list[str]:
+        """What the working sinks say about where the run is (:meth:`Sink.where`)."""
+        out = []
+        for s in self.sinks:
+            try:
+                text = s.where()
+            except Exception:  # noqa: BLE001 - only a message
+                text = None
+            if text:
+                out.append(text)
+        return out
 
     @property
     def run_id(self) -> str | None:

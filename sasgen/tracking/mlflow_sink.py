@@ -1,4 +1,9 @@
-"""MLflow sink (`ecosystem.md` §2): sqlite store, params once, metrics with explicit steps."""
+"""MLflow sink: sqlite store (or ``MLFLOW_TRACKING_URI``), params once, metrics with explicit steps.
+
+Runs carry MLflow's standard context tags (``mlflow.source.name``, ``mlflow.source.type``,
+``mlflow.user``, ``mlflow.source.git.commit`` / ``.branch`` / ``.repoURL``) from MLflow's own
+context providers, and the sink keeps MLflow's and alembic's INFO lines off the terminal.
+"""
 
 from __future__ import annotations
 
@@ -10,9 +15,67 @@ from typing import Any
 
 from sasgen.tracking.base import Sink
 
-__all__ = ["MlflowSink"]
+__all__ = ["MlflowSink", "ui_address"]
 
 _MAX_PARAM_LEN = 6000
+#: Loggers whose INFO lines (store creation, migrations) are noise on a user's terminal.
+_NOISY_LOGGERS = ("mlflow", "alembic")
+
+
+def _quiet_loggers() -> None:
+    """MLflow configures its ``mlflow`` logger at INFO when imported; warnings still show."""
+    import logging
+
+    for name in _NOISY_LOGGERS:
+        logging.getLogger(name).setLevel(logging.WARNING)
+
+
+def _context_tags() -> dict[str, str]:
+    """MLflow's standard run-context tags (source, user, git) from its context providers.
+
+    The git tags come from the folder of the launched script; when that is not in a git
+    checkout (a console script, pytest), from the folder of the sasgen package.
+    """
+    from mlflow.tracking.context.registry import resolve_tags
+    from mlflow.utils import mlflow_tags
+    from mlflow.utils.git_utils import get_git_branch, get_git_commit, get_git_repo_url
+
+    tags = dict(resolve_tags())
+    if mlflow_tags.MLFLOW_GIT_COMMIT not in tags:
+        import sasgen
+
+        where = os.path.dirname(os.path.abspath(sasgen.__file__))
+        found = {mlflow_tags.MLFLOW_GIT_COMMIT: get_git_commit(where),
+                 mlflow_tags.MLFLOW_GIT_BRANCH: get_git_branch(where),
+                 mlflow_tags.MLFLOW_GIT_REPO_URL: get_git_repo_url(where)}
+        if found[mlflow_tags.MLFLOW_GIT_COMMIT]:
+            tags.update({k: v for k, v in found.items() if v})
+    return {k: str(v) for k, v in tags.items()}
+
+
+def ui_address(uri: str, experiment_id: str, run_id: str | None = None) -> tuple[str | None, str]:
+    """How to open a run (or an experiment's runs table) in the MLflow UI.
+
+    Args:
+        uri: The tracking URI.
+        experiment_id: The experiment.
+        run_id: The run; ``None`` gives the experiment's runs table.
+
+    Returns:
+        ``(command, url)``: the ``mlflow ui`` command to start (``None`` for a tracking server,
+        which serves the UI itself) and the address to open. A relative sqlite path is made
+        absolute, so the command works from any folder.
+    """
+    from urllib.parse import urlparse
+
+    page = (f"#/experiments/{experiment_id}/runs/{run_id}" if run_id
+            else f"#/experiments/{experiment_id}?workflowType=machine_learning")
+    scheme = urlparse(uri).scheme
+    if scheme in ("http", "https"):
+        return None, f"{uri.rstrip('/')}/{page}"
+    if uri.startswith("sqlite:///") and uri != "sqlite:///:memory:":
+        uri = "sqlite:///" + os.path.abspath(uri[len("sqlite:///"):] or "mlflow.db")
+    return f"mlflow ui --backend-store-uri {uri}", f"http://127.0.0.1:5000/{page}"
 
 
 def _retry(fn, *args, attempts: int = 8, **kwargs):
@@ -132,6 +195,10 @@ class MlflowSink(Sink):
         warnings.filterwarnings("ignore", message=".*noload.*")
         from mlflow.tracking import MlflowClient
 
+        _quiet_loggers()
+        self.uri = uri
+        self.experiment = experiment
+
         with _sqlite_init_lock(uri):
             self.client = MlflowClient(tracking_uri=uri)
             self.client.search_experiments(max_results=1)  # creates / migrates the store
@@ -152,6 +219,7 @@ class MlflowSink(Sink):
                 tags = {**(tags or {}), "sasgen.replaces_run": run_id}
             else:
                 self.run_id = run_id
+                self.experiment_id = _retry(self.client.get_run, run_id).info.experiment_id
                 _retry(self.client.update_run, run_id, status="RUNNING")
                 self.set_tags(_process_tags())
                 return
@@ -166,12 +234,23 @@ class MlflowSink(Sink):
                 exp_id = exp.experiment_id
         else:
             exp_id = exp.experiment_id
-        all_tags = {**_process_tags(), **(tags or {})}
+        all_tags = {**_context_tags(), **_process_tags(), **(tags or {})}
         if parent_run_id:
             all_tags["mlflow.parentRunId"] = parent_run_id
         run = _retry(self.client.create_run, exp_id, run_name=run_name, tags=all_tags)
         self.run_id = run.info.run_id
         self.experiment_id = exp_id
+
+    def where(self) -> str:
+        """Where the run is and how to open it (the end-of-run message)."""
+        command, url = ui_address(self.uri, self.experiment_id, self.run_id)
+        lines = [f"MLflow run {self.run_id} in experiment {self.experiment!r} "
+                 f"(id {self.experiment_id}), store {self.uri}"]
+        if command:
+            lines.append(f"open it: {command}   then {url}")
+        else:
+            lines.append(f"open it: {url}")
+        return "\n".join(lines)
 
     def log_params(self, params: dict[str, Any]) -> None:
         from mlflow.entities import Param

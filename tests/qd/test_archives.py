@@ -24,7 +24,7 @@ def test_metrics_by_hand():
     assert m["archive/coverage"] == pytest.approx(0.75)
     assert m["archive/num_elites"] == 3
     assert m["archive/obj_max"] == 9.0 and m["archive/obj_mean"] == pytest.approx(5.0)
-    assert m["archive/norm_qd_score"] == pytest.approx(15.0 / (4 * 10.0))
+    assert m["archive/qd_score_per_cell_range"] == pytest.approx(15.0 / (4 * 10.0))
 
 
 def test_soft_archive_rejects_below_threshold_min():

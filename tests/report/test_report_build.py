@@ -52,7 +52,7 @@ def test_qd_table_mean_and_standard_error_by_hand(report, store):
         # Normalized QD-score: QD / (cells (max_obj - min_obj)) = QD / (25 * 100 * 10).
         assert row["cells"] == 2500 and (row["obj_min"], row["obj_max"]) == (0.0, 10.0)
         assert row["norm_qd_mean"] == pytest.approx(np.mean(qd) / 25000.0, rel=1e-12)
-        logged = [_final(client, store.runs[(algo, "teleop", s)], "archive/norm_qd_score")
+        logged = [_final(client, store.runs[(algo, "teleop", s)], "archive/qd_score_per_cell_range")
                   for s in (1, 2)]
         assert row["norm_qd_mean"] == pytest.approx(np.mean(logged), rel=1e-9)
         assert row["evals_mean"] == 40

@@ -28,10 +28,12 @@ import xml.etree.ElementTree as ET
 from typing import Sequence
 
 import numpy as np
-import pybullet
 
 from sasgen.domains.robot import SELF_COLLISION_PAIRS, MicoArm
 from sasgen.domains.robot.kinematics import ARM_JOINT_NAMES
+from sasgen.quiet import import_pybullet
+
+pybullet = import_pybullet()
 
 __all__ = ["SelfCollisionMonitor", "motion_bounds"]
 

@@ -20,8 +20,11 @@ from itertools import chain
 from typing import Any, NamedTuple
 
 import numpy as np
-import pybullet
 from scipy.linalg import lapack
+
+from sasgen.quiet import import_pybullet, quiet_c_output
+
+pybullet = import_pybullet()
 
 _chain = chain.from_iterable
 _dgesv = lapack.dgesv
@@ -325,7 +328,8 @@ class MicoArm:
     def _connect(self) -> None:
         from pybullet_utils import bullet_client
 
-        client = bullet_client.BulletClient(connection_mode=pybullet.DIRECT)
+        with quiet_c_output():  # pybullet prints "argv[0]=" on connect
+            client = bullet_client.BulletClient(connection_mode=pybullet.DIRECT)
         body = client.loadURDF(
             self.urdf,
             basePosition=self.base_position,
