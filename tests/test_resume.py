@@ -63,13 +63,16 @@ def test_sigkill_then_resume_matches_uninterrupted(tmp_path, mlflow_uri):
     pd.testing.assert_frame_equal(resumed, _archive_frame(reference.algorithm.final_archive),
                                   check_dtype=False)
 
-    # One MLflow run, continued: steps run 0..12 without gaps, params logged once.
+    # One MLflow run, continued: one step per outer iteration 0..12 without gaps (the step is
+    # the number of evaluations, 20 per MAP-Elites iteration), params logged once.
     client = MlflowClient(tracking_uri=mlflow_uri)
     exp = client.get_experiment_by_name("resume-test")
     runs = client.search_runs([exp.experiment_id])
     assert len(runs) == 1 and runs[0].info.status == "FINISHED"
     steps = sorted({m.step for m in client.get_metric_history(runs[0].info.run_id, "evals/total")})
-    assert steps == list(range(13))
+    assert steps == [20 * i for i in range(13)]
+    itrs = {int(m.step): m.value for m in client.get_metric_history(runs[0].info.run_id, "outer_itr")}
+    assert itrs == {20 * i: float(i) for i in range(13)}
     assert runs[0].data.tags["resumed_at_itr"] == str(killed_at)
 
 

@@ -27,10 +27,11 @@ def test_runs_exactly_the_budget(tmp_path, algo, budget, per_itr):
     assert algo_obj.itr == -(-budget // per_itr)
     batches = [m["evals/batch"] for _, m in mem.metrics if "evals/batch" in m]
     assert sum(batches) == budget and max(batches) <= per_itr
+    # The metric step is the number of real evaluations; the outer iteration is a metric.
     totals = mem.series("evals/total")
-    assert totals[0] == (0, 0.0) and totals[-1] == (algo_obj.itr, float(budget))
-    steps = [s for s, _ in totals]
-    assert steps == list(range(algo_obj.itr + 1))
+    assert totals[0] == (0, 0.0) and totals[-1] == (budget, float(budget))
+    assert all(step == value for step, value in totals)
+    assert [v for _, v in mem.series("outer_itr")] == list(range(algo_obj.itr + 1))
     # Final archive: raw objective (time in [0, 10] s), 2-D measures inside their ranges.
     df = pd.read_parquet(result.output_dir / "archive" / "final_archive.parquet")
     assert len(df) == algo_obj.final_archive.stats.num_elites > 0
@@ -95,7 +96,7 @@ def test_metrics_and_artifacts_land_in_mlflow(tmp_path, mlflow_uri):
     assert r.data.tags["algo"] == "map_elites" and r.data.tags["domain"] == "teleop"
     assert r.data.params["budget"] == "40" and r.data.params["domain.map_elites.batch_size"] == "20"
     hist = client.get_metric_history(result.run_id, "archive/qd_score")
-    assert [m.step for m in hist] == [0, 1, 2]
+    assert [m.step for m in hist] == [0, 20, 40]
     for key in ("archive/coverage", "archive/num_elites", "archive/obj_max", "evals/total",
                 "evals/failed", "time/itr_s"):
         assert key in r.data.metrics, key

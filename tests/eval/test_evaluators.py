@@ -74,8 +74,15 @@ def test_dask_matches_local_and_survives_faults(tmp_path):
     with DaskEvaluator(domain_cfg=cfg, n_workers=2, chunk_size=2, timeout_s=4.0) as ev:
         sols = np.tile(np.array([0.6, 0.05, 0.55, 0.0, 0, 0, 0, 0, 0]), (4, 1))
         serial = SerialEvaluator(domain_cfg=cfg).evaluate(sols, np.arange(4))
+        seen: list[int] = []
+        ev.progress = seen.append  # the run's progress bar: called as each chunk completes
         results = ev.evaluate(sols, np.arange(4))
         assert [r.objective for r in results] == [r.objective for r in serial]
+        deadline = time.time() + 10  # Dask calls back from its own thread
+        while sum(seen) < 4 and time.time() < deadline:
+            time.sleep(0.05)
+        assert seen == [2, 2]
+        ev.progress = None
         # warm_up reaches every worker (evaluate's chunks may all land on one of them)
         assert ev.warm_up(sols[:1], np.arange(1)) == 2
         cached = ev.client.run(_cached_domains)

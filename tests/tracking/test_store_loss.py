@@ -28,7 +28,8 @@ def test_run_goes_on_when_the_store_fails(tmp_path, mlflow_uri, monkeypatch):
     result = run(cfg, output_dir=tmp_path / "run")
     assert result.algorithm.evals == 60 and (result.output_dir / "DONE").exists()
     rows = [json.loads(line) for line in (result.output_dir / "metrics.jsonl").read_text().splitlines()]
-    assert [r["step"] for r in rows] == [0, 1, 2, 3]  # the local record is complete
+    assert [r["step"] for r in rows] == [0, 20, 40, 60]  # the local record is complete
+    assert [r["outer_itr"] for r in rows] == [0, 1, 2, 3]
 
 
 def test_resume_rebuilds_a_lost_run_from_the_local_record(tmp_path):
@@ -62,7 +63,7 @@ def test_resume_rebuilds_a_lost_run_from_the_local_record(tmp_path):
     r = client.get_run(resumed.run_id)
     assert r.info.status == "FINISHED" and r.data.tags["sasgen.replaces_run"] == old_id
     steps = [m.step for m in client.get_metric_history(resumed.run_id, "evals/total")]
-    assert steps == [0, 1, 2, 3]  # replayed 0..2 from the local record, then step 3 live
+    assert steps == [0, 20, 40, 60]  # replayed itr 0..2 from the local record, then itr 3 live
     assert r.data.params["budget"] == "60"
     assert algo.evals == 60
 

@@ -1,0 +1,68 @@
+"""``python -m sasgen`` on a terminal: help, config errors and a quiet run."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+#: Third-party lines that used to reach the terminal in every run.
+NOISE = ("pybullet build time", "argv[0]=", "INFO mlflow", "alembic", "Creating initial MLflow",
+         "Traceback", "Warning")
+
+
+def _sasgen(args: list[str], cwd: Path, *, python_flags: tuple[str, ...] = (),
+            timeout: float = 300) -> subprocess.CompletedProcess:
+    env = dict(os.environ, PYTHONPATH=str(ROOT), OMP_NUM_THREADS="1")
+    env.pop("MLFLOW_TRACKING_URI", None)
+    return subprocess.run([sys.executable, *python_flags, "-m", "sasgen", *args], cwd=cwd,
+                          env=env, capture_output=True, text=True, timeout=timeout)
+
+
+def test_help_lists_real_choices_and_examples(tmp_path):
+    proc = _sasgen(["--help"], tmp_path, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    text = proc.stdout
+    assert text.startswith("usage: python -m sasgen")
+    assert "powered by Hydra" not in text and "_schema" not in text
+    assert "cma_mae, dsas, map_elites, random, sas" in text
+    assert "collab1, collab1_human, collab2, teleop, teleop_blend" in text
+    assert "mlp, occupancy" in text and "dask, local" in text and "cpu_preset" in text
+    examples = text.split("examples:")[1].splitlines()
+    assert sum(line.strip().startswith("python -m sasgen") for line in examples) == 3
+    assert not list(tmp_path.iterdir())  # help writes nothing
+
+
+def test_bad_value_fails_fast_with_one_line(tmp_path):
+    # -X importtime lists every module imported: the check runs before the heavy ones.
+    proc = _sasgen(["budget=-5"], tmp_path, python_flags=("-X", "importtime"), timeout=120)
+    assert proc.returncode == 2
+    lines = [line for line in proc.stderr.splitlines() if not line.startswith("import time:")]
+    assert lines == ["sasgen: error: invalid config: budget: must be > 0, got -5"]
+    imported = {line.split("|")[-1].strip() for line in proc.stderr.splitlines()
+                if line.startswith("import time:")}
+    assert not imported & {"ribs", "torch", "pybullet", "mlflow", "sasgen.run"}
+    assert not (tmp_path / "mlflow.db").exists()  # no MLflow store, no run
+    assert not list(tmp_path.glob("outputs/*/*/metrics.jsonl"))
+
+
+def test_a_run_prints_no_third_party_noise(tmp_path):
+    from mlflow.tracking import MlflowClient
+
+    proc = _sasgen(["algo=random", "budget=20", "algo.batch_size=10", "seed=1"], tmp_path)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    for text in (proc.stdout, proc.stderr):
+        assert not [n for n in NOISE if n in text], text
+    done = proc.stdout[proc.stdout.index("done: 20 evaluations"):]
+    client = MlflowClient(tracking_uri=f"sqlite:///{tmp_path}/mlflow.db")
+    (r,) = client.search_runs([client.get_experiment_by_name("sasgen").experiment_id])
+    eid, rid = r.info.experiment_id, r.info.run_id
+    assert f"MLflow run {rid} in experiment 'sasgen' (id {eid})" in done
+    assert f"mlflow ui --backend-store-uri sqlite:///{tmp_path}/mlflow.db" in done
+    assert f"http://127.0.0.1:5000/#/experiments/{eid}/runs/{rid}" in done
+    assert r.data.tags["mlflow.source.name"].endswith("__main__.py")
+    assert not [k for k in r.data.params if k.startswith("surrogate")]
+    hist = client.get_metric_history(rid, "evals/total")
+    assert sorted((m.step, m.value) for m in hist) == [(0, 0.0), (10, 10.0), (20, 20.0)]

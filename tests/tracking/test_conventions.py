@@ -1,0 +1,172 @@
+"""MLflow conventions: the tracking URI default, context tags, the params that apply, the
+end-of-run message, and progress that advances with the evaluations."""
+
+from __future__ import annotations
+
+import io
+import logging
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+from support import compose_config
+
+from sasgen.eval.base import ChunkedProgress, Evaluator, with_progress
+from sasgen.run import ITR_METRIC, _params, end_of_run_message, run
+from sasgen.tracking import MemorySink, Progress
+from sasgen.tracking.mlflow_sink import MlflowSink, ui_address
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def test_tracking_uri_defaults_to_mlflow_tracking_uri(monkeypatch):
+    monkeypatch.delenv("MLFLOW_TRACKING_URI", raising=False)
+    assert compose_config().tracking.uri == "sqlite:///mlflow.db"
+    monkeypatch.setenv("MLFLOW_TRACKING_URI", "http://tracking.example:5000")
+    assert compose_config().tracking.uri == "http://tracking.example:5000"
+    # an explicit value still wins
+    assert compose_config(["tracking.uri=sqlite:///x.db"]).tracking.uri == "sqlite:///x.db"
+
+
+@pytest.mark.parametrize("algo", ["random", "map_elites", "cma_mae"])
+def test_model_free_runs_log_no_surrogate_or_dsas_params(algo):
+    params = _params(compose_config([f"algo={algo}", "domain=teleop"]))
+    assert params["algo.name"] == algo and params["budget"] == 10_000
+    assert not [k for k in params if k.startswith("surrogate")]
+    for key in ("algo.inner_itrs", "algo.lr", "algo.grad_opt", "algo.zero_parent",
+                "domain.downsample_dims", "domain.collab", "eval.address", "eval.n_workers"):
+        assert key not in params
+    assert "domain.teleop.user_command" in params and "domain.search_archive.dims" in params
+    if algo == "map_elites":
+        assert "domain.map_elites.batch_size" in params and "algo.batch_size" not in params
+        assert "algo.num_emitters" not in params
+    else:
+        assert "domain.map_elites.batch_size" not in params and "algo.batch_size" in params
+    assert ("algo.num_emitters" in params) == (algo == "cma_mae")
+
+
+def test_surrogate_runs_log_what_they_use():
+    sas = _params(compose_config(["algo=sas", "domain=collab1", "eval=dask"]))
+    assert sas["surrogate.model"] == "occupancy" and "algo.inner_itrs" in sas
+    assert "algo.lr" not in sas and "algo.zero_parent" not in sas
+    assert "domain.teleop" not in sas and "domain.collab.measures" in sas
+    assert "eval.n_workers" in sas  # a Dask run keeps its Dask settings
+    dsas = _params(compose_config(["algo=dsas"]))
+    assert {"algo.lr", "algo.grad_opt", "algo.zero_parent", "domain.downsample_dims"} <= set(dsas)
+    assert not [k for k in dsas if k.startswith("domain.map_elites")]
+
+
+def test_new_runs_carry_mlflow_context_tags(mlflow_uri):
+    from mlflow.tracking import MlflowClient
+    from mlflow.utils import mlflow_tags
+
+    sink = MlflowSink(uri=mlflow_uri, experiment="context-tags", run_name="r")
+    tags = MlflowClient(tracking_uri=mlflow_uri).get_run(sink.run_id).data.tags
+    assert tags[mlflow_tags.MLFLOW_SOURCE_TYPE] == "LOCAL"
+    assert tags[mlflow_tags.MLFLOW_SOURCE_NAME] and tags[mlflow_tags.MLFLOW_USER]
+    head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=ROOT, capture_output=True, text=True)
+    if head.returncode != 0:
+        pytest.skip("not a git checkout")
+    assert tags[mlflow_tags.MLFLOW_GIT_COMMIT] == head.stdout.strip()
+
+
+def test_ui_address_of_runs_and_runs_tables(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    cmd, url = ui_address("sqlite:///mlflow.db", "3", "abc")
+    assert cmd == f"mlflow ui --backend-store-uri sqlite:///{tmp_path}/mlflow.db"
+    assert url == "http://127.0.0.1:5000/#/experiments/3/runs/abc"
+    cmd, url = ui_address("http://host:5000/", "3")
+    assert cmd is None and url == "http://host:5000/#/experiments/3?workflowType=machine_learning"
+
+
+def test_end_of_run_message_names_the_run_and_how_to_open_it(tmp_path, mlflow_uri, caplog):
+    cfg = compose_config(["algo=random", "domain=teleop", "budget=20", "algo.batch_size=10",
+                          "progress=false", f"tracking.uri={mlflow_uri}",
+                          "tracking.experiment=end-of-run"])
+    mem = MemorySink()
+    with caplog.at_level(logging.INFO, logger="sasgen"):
+        result = run(cfg, output_dir=tmp_path / "run", extra_sinks=[mem])
+    from mlflow.tracking import MlflowClient
+
+    eid = MlflowClient(tracking_uri=mlflow_uri).get_run(result.run_id).info.experiment_id
+    done = [r.getMessage() for r in caplog.records if r.getMessage().startswith("done:")]
+    assert len(done) == 1
+    text = done[0]
+    assert "done: 20 evaluations (0 failed), QD-score" in text
+    assert f"run folder: {tmp_path / 'run'}" in text
+    assert f"MLflow run {result.run_id} in experiment 'end-of-run' (id {eid})" in text
+    assert f"mlflow ui --backend-store-uri {mlflow_uri}" in text
+    assert f"http://127.0.0.1:5000/#/experiments/{eid}/runs/{result.run_id}" in text
+    # the metric step is the number of real evaluations; the outer iteration is a metric
+    assert mem.series(ITR_METRIC) == [(0, 0.0), (10, 1.0), (20, 2.0)]
+    assert "archive/qd_score_per_cell_range" in mem.metrics[-1][1]
+    assert "archive/norm_qd_score" not in mem.metrics[-1][1]
+
+
+def test_end_of_run_message_without_tracking():
+    class Algo:
+        evals, failed = 5, 1
+
+    text = end_of_run_message(Algo(), {"archive/qd_score": 2.0, "archive/coverage": 0.5},
+                              Path("/r"), [])
+    assert text == "done: 5 evaluations (1 failed), QD-score 2.00, coverage 0.500\n  run folder: /r"
+
+
+class _Echo(Evaluator):
+    """Returns each solution's seed as its result (and counts the calls)."""
+
+    def __init__(self):
+        self.calls = []
+
+    def evaluate(self, solutions, seeds, *, record=False):
+        self.calls.append(len(solutions))
+        return [int(s) for s in seeds]
+
+
+def test_chunked_progress_reports_each_chunk_and_keeps_results():
+    inner, seen = _Echo(), []
+    ev = with_progress(inner, seen.append, chunk=4)
+    assert isinstance(ev, ChunkedProgress)
+    out = ev.evaluate(np.zeros((10, 2)), np.arange(10))
+    assert out == list(range(10)) and inner.calls == [4, 4, 2] and seen == [4, 4, 2]
+    assert with_progress(inner, None) is inner  # no bar: the evaluator is left alone
+    with pytest.raises(ValueError, match="chunk"):
+        ChunkedProgress(inner=inner, progress=seen.append, chunk=0)
+
+
+class _Tty(io.StringIO):
+    def isatty(self):
+        return True
+
+
+def test_progress_bar_advances_per_evaluation_and_logs_above_it(monkeypatch):
+    import sys
+
+    term = _Tty()
+    bar = Progress(total=10, desc="t", file=term)
+    assert bar.active
+    bar.advance(3)
+    bar.advance(4)
+    assert bar.n == 7
+    bar.advance(100)  # never past the budget
+    assert bar.n == 10
+    bar.set(8, qd=1.5)
+    assert bar.n == 8
+    # A console log handler (Hydra's writes to stdout) goes through the bar while it is shown.
+    out = _Tty()
+    monkeypatch.setattr(sys, "stdout", out)
+    handler = logging.StreamHandler(sys.stdout)
+    root = logging.getLogger()
+    root.addHandler(handler)
+    try:
+        with bar.logging():
+            assert handler not in root.handlers
+            logging.getLogger("sasgen.test").warning("a line of its own")
+        assert handler in root.handlers
+    finally:
+        root.removeHandler(handler)
+    bar.close()
+    assert out.getvalue().splitlines()[-1] == "a line of its own"
+    assert "a line of its own" not in term.getvalue()
+    assert not Progress(total=10, file=io.StringIO()).active  # not a terminal: no bar
