@@ -61,7 +61,7 @@ def test_a_run_prints_no_third_party_noise(tmp_path):
     eid, rid = r.info.experiment_id, r.info.run_id
     assert f"MLflow run {rid} in experiment 'sasgen' (id {eid})" in done
     assert f"mlflow ui --backend-store-uri sqlite:///{tmp_path}/mlflow.db" in done
-    assert f"http://127.0.0.1:5000/#/experiments/{eid}/runs/{rid}" in done
+    assert f"http://127.0.0.1:5000/#/experiments/{eid}/runs/{rid}?workflowType=machine_learning" in done
     assert r.data.tags["mlflow.source.name"].endswith("__main__.py")
     assert not [k for k in r.data.params if k.startswith("surrogate")]
     hist = client.get_metric_history(rid, "evals/total")

@@ -68,8 +68,9 @@ def ui_address(uri: str, experiment_id: str, run_id: str | None = None) -> tuple
     """
     from urllib.parse import urlparse
 
+    # MLflow 3's UI opens an experiment on its GenAI pages unless told the workflow type.
     page = (f"#/experiments/{experiment_id}/runs/{run_id}" if run_id
-            else f"#/experiments/{experiment_id}?workflowType=machine_learning")
+            else f"#/experiments/{experiment_id}") + "?workflowType=machine_learning"
     scheme = urlparse(uri).scheme
     if scheme in ("http", "https"):
         return None, f"{uri.rstrip('/')}/{page}"
@@ -247,9 +248,8 @@ class MlflowSink(Sink):
         lines = [f"MLflow run {self.run_id} in experiment {self.experiment!r} "
                  f"(id {self.experiment_id}), store {self.uri}"]
         if command:
-            lines.append(f"open it: {command}   then {url}")
-        else:
-            lines.append(f"open it: {url}")
+            lines.append(f"start the UI: {command}")
+        lines.append(f"open the run: {url}")
         return "\n".join(lines)
 
     def log_params(self, params: dict[str, Any]) -> None:

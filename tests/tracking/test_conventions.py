@@ -75,7 +75,7 @@ def test_ui_address_of_runs_and_runs_tables(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     cmd, url = ui_address("sqlite:///mlflow.db", "3", "abc")
     assert cmd == f"mlflow ui --backend-store-uri sqlite:///{tmp_path}/mlflow.db"
-    assert url == "http://127.0.0.1:5000/#/experiments/3/runs/abc"
+    assert url == "http://127.0.0.1:5000/#/experiments/3/runs/abc?workflowType=machine_learning"
     cmd, url = ui_address("http://host:5000/", "3")
     assert cmd is None and url == "http://host:5000/#/experiments/3?workflowType=machine_learning"
 
@@ -96,8 +96,8 @@ def test_end_of_run_message_names_the_run_and_how_to_open_it(tmp_path, mlflow_ur
     assert "done: 20 evaluations (0 failed), QD-score" in text
     assert f"run folder: {tmp_path / 'run'}" in text
     assert f"MLflow run {result.run_id} in experiment 'end-of-run' (id {eid})" in text
-    assert f"mlflow ui --backend-store-uri {mlflow_uri}" in text
-    assert f"http://127.0.0.1:5000/#/experiments/{eid}/runs/{result.run_id}" in text
+    assert f"start the UI: mlflow ui --backend-store-uri {mlflow_uri}" in text
+    assert f"http://127.0.0.1:5000/#/experiments/{eid}/runs/{result.run_id}?workflowType=machine_learning" in text
     # the metric step is the number of real evaluations; the outer iteration is a metric
     assert mem.series(ITR_METRIC) == [(0, 0.0), (10, 1.0), (20, 2.0)]
     assert "archive/qd_score_per_cell_range" in mem.metrics[-1][1]
@@ -170,3 +170,18 @@ def test_progress_bar_advances_per_evaluation_and_logs_above_it(monkeypatch):
     assert out.getvalue().splitlines()[-1] == "a line of its own"
     assert "a line of its own" not in term.getvalue()
     assert not Progress(total=10, file=io.StringIO()).active  # not a terminal: no bar
+
+
+def test_chunked_local_evaluation_gives_the_batch_results():
+    from sasgen.eval.local import SerialEvaluator
+
+    cfg = compose_config(["domain=teleop"]).domain
+    rng = np.random.default_rng(0)
+    sols = np.asarray(cfg.x0, dtype=np.float64) + rng.normal(0.0, 0.02, size=(5, len(cfg.x0)))
+    seeds = np.arange(100, 105)
+    whole = SerialEvaluator(domain_cfg=cfg).evaluate(sols, seeds)
+    seen: list[int] = []
+    parts = with_progress(SerialEvaluator(domain_cfg=cfg), seen.append, chunk=2).evaluate(sols, seeds)
+    assert seen == [2, 2, 1]
+    assert [(r.ok, r.objective, tuple(r.measures)) for r in parts] == \
+        [(r.ok, r.objective, tuple(r.measures)) for r in whole]
