@@ -94,6 +94,10 @@ class DaskEvaluator(Evaluator):
         self._chunk = max(1, int(chunk_size))
         self._timeout_s = float(timeout_s)
         self._cluster = None
+        # The scheduler, nannies and client log every start, connection and stop at INFO
+        # (Hydra's console shows INFO); warnings and errors still show.
+        logging.getLogger("distributed").setLevel(max(logging.WARNING,
+                                                      logging.getLogger("distributed").level))
         if address or scheduler_file:
             self.client = Client(address=address, scheduler_file=scheduler_file)
         else:
@@ -106,7 +110,9 @@ class DaskEvaluator(Evaluator):
                     threads_per_worker=1,
                     processes=True,
                     host=host,
-                    dashboard_address=f"{host}:8787" if dashboard else None,
+                    # Without a dashboard the scheduler still serves HTTP (health, metrics):
+                    # on a free port, not on 8787 (which another cluster may hold: a warning).
+                    dashboard_address=f"{host}:8787" if dashboard else f"{host}:0",
                 )
             self.client = Client(self._cluster)
         self.client.register_worker_callbacks(_worker_setup)
@@ -241,4 +247,12 @@ class DaskEvaluator(Evaluator):
     def close(self) -> None:
         self.client.close()
         if self._cluster is not None:
-            self._cluster.close()
+            # A nanny whose worker takes over 4 s to exit kills it and warns; at the end of a
+            # run that is expected (the workers hold nothing), so it stays off the terminal.
+            nanny = logging.getLogger("distributed.nanny")
+            level = nanny.level
+            nanny.setLevel(logging.ERROR)
+            try:
+                self._cluster.close()
+            finally:
+                nanny.setLevel(level)
