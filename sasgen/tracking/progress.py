@@ -68,14 +68,21 @@ class Progress:
 
     @contextlib.contextmanager
     def logging(self) -> Iterator[None]:
-        """While the bar is shown, console log handlers write above it, not into its line."""
+        """While the bar is shown, console log handlers write above it, not into its line;
+        Python warnings go through logging (``py.warnings``) meanwhile, so they do too."""
         if self._bar is None:
             yield
             return
+        import logging
+
         from tqdm.contrib.logging import logging_redirect_tqdm
 
-        with logging_redirect_tqdm(tqdm_class=type(self._bar)):
-            yield
+        logging.captureWarnings(True)
+        try:
+            with logging_redirect_tqdm(tqdm_class=type(self._bar)):
+                yield
+        finally:
+            logging.captureWarnings(False)
 
     def close(self) -> None:
         with self._lock:

@@ -163,12 +163,16 @@ def test_progress_bar_advances_per_evaluation_and_logs_above_it(monkeypatch):
         with bar.logging():
             assert handler not in root.handlers
             logging.getLogger("sasgen.test").warning("a line of its own")
+            import warnings
+
+            warnings.warn("a warning too", UserWarning, stacklevel=1)
         assert handler in root.handlers
     finally:
         root.removeHandler(handler)
     bar.close()
-    assert out.getvalue().splitlines()[-1] == "a line of its own"
-    assert "a line of its own" not in term.getvalue()
+    lines = out.getvalue().splitlines()
+    assert lines[0] == "a line of its own" and "UserWarning: a warning too" in lines[1]
+    assert "a line of its own" not in term.getvalue() and "warning" not in term.getvalue()
     assert not Progress(total=10, file=io.StringIO()).active  # not a terminal: no bar
 
 
