@@ -18,6 +18,7 @@ A LocalCluster's scheduler, workers and dashboard listen on ``host`` (loopback b
 
 from __future__ import annotations
 
+import functools
 import logging
 import os
 from typing import Any
@@ -59,7 +60,7 @@ def _worker_setup() -> None:
 
 
 class DaskEvaluator(Evaluator):
-    """Farms evaluations out to Dask workers.
+    """Farms evaluations out to Dask workers; reports progress as chunks complete.
 
     Args:
         domain_cfg: The domain config.
@@ -72,6 +73,8 @@ class DaskEvaluator(Evaluator):
             ``dashboard`` extra).
         host: Interface the LocalCluster listens on (``127.0.0.1``: this machine only).
     """
+
+    reports_progress = True
 
     def __init__(
         self,
@@ -91,6 +94,10 @@ class DaskEvaluator(Evaluator):
         self._chunk = max(1, int(chunk_size))
         self._timeout_s = float(timeout_s)
         self._cluster = None
+        # The scheduler, nannies and client log every start, connection and stop at INFO
+        # (Hydra's console shows INFO); warnings and errors still show.
+        logging.getLogger("distributed").setLevel(max(logging.WARNING,
+                                                      logging.getLogger("distributed").level))
         if address or scheduler_file:
             self.client = Client(address=address, scheduler_file=scheduler_file)
         else:
@@ -103,7 +110,9 @@ class DaskEvaluator(Evaluator):
                     threads_per_worker=1,
                     processes=True,
                     host=host,
-                    dashboard_address=f"{host}:8787" if dashboard else None,
+                    # Without a dashboard the scheduler still serves HTTP (health, metrics):
+                    # on a free port, not on 8787 (which another cluster may hold: a warning).
+                    dashboard_address=f"{host}:8787" if dashboard else f"{host}:0",
                 )
             self.client = Client(self._cluster)
         self.client.register_worker_callbacks(_worker_setup)
@@ -136,6 +145,9 @@ class DaskEvaluator(Evaluator):
                                seeds[i : i + self._chunk], record, 0.0, pure=False)
             for i in bounds
         ]
+        if self.progress is not None:
+            for i, fut in zip(bounds, futures):
+                fut.add_done_callback(functools.partial(self._chunk_done, len(seeds[i : i + self._chunk])))
         limit = None
         if self._timeout_s > 0:
             # Chunks queue behind each other; allow every chunk its own limit.
@@ -165,6 +177,13 @@ class DaskEvaluator(Evaluator):
             except Exception as exc:  # noqa: BLE001
                 log.error("could not restart workers: %s", exc)
         return results
+
+    def _chunk_done(self, n: int, future: Any) -> None:
+        """A chunk finished (or failed): report its scenarios (Dask calls this in a thread)."""
+        try:
+            self._report(n)
+        except Exception:  # noqa: BLE001 - progress must never break an evaluation
+            log.debug("progress callback failed", exc_info=True)
 
     def _one_by_one(self, chunk: np.ndarray, seeds: np.ndarray, record: bool,
                     exc: BaseException) -> list[ScenarioResult]:
@@ -228,4 +247,12 @@ class DaskEvaluator(Evaluator):
     def close(self) -> None:
         self.client.close()
         if self._cluster is not None:
-            self._cluster.close()
+            # A nanny whose worker takes over 4 s to exit kills it and warns; at the end of a
+            # run that is expected (the workers hold nothing), so it stays off the terminal.
+            nanny = logging.getLogger("distributed.nanny")
+            level = nanny.level
+            nanny.setLevel(logging.ERROR)
+            try:
+                self._cluster.close()
+            finally:
+                nanny.setLevel(level)
