@@ -143,6 +143,7 @@ def _replay_local_record(sink: Sink, cfg: DictConfig, output_dir: Path, itr: int
 
 def _write_artifacts(algo: SearchAlgorithm, cfg: DictConfig, output_dir: Path) -> list[tuple[Path, str]]:
     """Writes the end-of-run artifacts and returns ``(path, artifact_dir)`` pairs."""
+    from sasgen.report.domain_info import objective_label_of
     from sasgen.viz import save_archive_heatmap
 
     out: list[tuple[Path, str]] = []
@@ -165,7 +166,8 @@ def _write_artifacts(algo: SearchAlgorithm, cfg: DictConfig, output_dir: Path) -
         algo.final_archive, hdir / "final_archive.png",
         title=f"{cfg.algo.name} on {cfg.domain.name} (seed {cfg.seed}): "
               f"QD-score {algo.final_archive.stats.qd_score:.1f}",
-        measure_names=domain.measure_names, objective_name="objective", vmin=lo, vmax=hi,
+        measure_names=domain.measure_names, objective_name=objective_label_of(cfg.domain),
+        vmin=lo, vmax=hi,
     )
     out.append((Path(path), "heatmaps"))
     path = output_dir / "failures.csv"

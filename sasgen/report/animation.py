@@ -217,13 +217,15 @@ class SceneRenderer:
         show_arm_joints: bool = True,
         trail: int = 40,
     ) -> None:
-        import pybullet
         from pybullet_utils import bullet_client
 
         from sasgen.domains.robot.kinematics import ARM_JOINT_NAMES, Q0, urdf_path
+        from sasgen.quiet import import_pybullet, quiet_c_output
 
+        pybullet = import_pybullet()
         self._p = pybullet
-        self.client = bullet_client.BulletClient(connection_mode=pybullet.DIRECT)
+        with quiet_c_output():  # the connect prints argv[0]=
+            self.client = bullet_client.BulletClient(connection_mode=pybullet.DIRECT)
         c = self.client
         for box, rgba in ((MAIN_TABLE, (0.80, 0.70, 0.55, 1.0)),
                           (SIDE_TABLE, (0.74, 0.63, 0.48, 1.0))):
