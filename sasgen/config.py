@@ -1,8 +1,10 @@
 """Typed configuration schemas (Hydra structured configs).
 
-The top level, the domain and the algorithm are typed: a mistyped key or a wrong-typed value
+The top level, the domain, the algorithm, the surrogate and the evaluator are typed (string
+choices are enums): a mistyped key or a wrong-typed value
 fails when Hydra composes the config, and :func:`validate` checks value ranges before any work
-starts. YAML files under ``conf/`` hold the values (paper settings, `search.md` §2, §12).
+starts. YAML files under ``conf/`` hold the values (the paper's settings); every default lives
+once, either in a schema below or in a YAML file.
 """
 
 from __future__ import annotations
@@ -12,6 +14,7 @@ import enum
 import json
 import math
 import socket
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, List
 from urllib.parse import urlparse
@@ -59,6 +62,79 @@ class CollabMeasures(str, enum.Enum):
 class CollabObjective(str, enum.Enum):
     time = "time"  # completion time T (failure scenarios)
     team_performance = "team_performance"  # 100 - T (App. I)
+
+
+class Choice(str, enum.Enum):
+    """A string choice of the typed config: ``str()`` and f-strings give the value itself."""
+
+    def __str__(self) -> str:
+        return self.value
+
+
+class CollisionSchedule(Choice):
+    """When the collaboration domain queries the arm's self-collision pairs."""
+
+    bounded = "bounded"  # skip link pairs that provably cannot touch (exact, faster)
+    every_tick = "every_tick"  # every pair after every executed twist
+
+
+class HumanPenalty(Choice):
+    """Human-search penalty added to the MIQP repair cost (paper App. G.2)."""
+
+    reference = "reference"  # (dst² + dv²)², the released noisy_human_repair (double square)
+    single = "single"  # dst² + dv²
+
+
+#: pyribs ranker names (full and abbreviated); ``2imp`` is no identifier, hence the functional form.
+Ranker = Choice("Ranker", {n: n for n in ("imp", "2imp", "obj", "2obj", "rd", "2rd", "nov")})
+
+
+class SelectionRule(Choice):
+    """Parent selection of pyribs' evolution strategy emitters."""
+
+    mu = "mu"
+    filter = "filter"
+
+
+class RestartRule(Choice):
+    """Restart rule of pyribs' evolution strategy emitters."""
+
+    basic = "basic"
+    no_improvement = "no_improvement"
+
+
+class ZeroParent(Choice):
+    """What a CMA-MAEGA emitter does when no candidate entered the archive (``algo.zero_parent``)."""
+
+    keep = "keep"  # jump to the origin, as pyribs and the paper's runs do
+    skip = "skip"  # keep the solution point (a fix, named in the README's deviations)
+
+
+class GradOpt(Choice):
+    """Optimizer of the DSAS gradient arborescence."""
+
+    gradient_ascent = "gradient_ascent"
+    adam = "adam"
+
+
+class EvalKind(Choice):
+    """Where evaluations run (``eval.kind``)."""
+
+    local = "local"
+    dask = "dask"
+
+
+class Device(Choice):
+    """Torch device of the surrogate (``device``): ``auto`` = CUDA when available."""
+
+    auto = "auto"
+    cpu = "cpu"
+    cuda = "cuda"
+
+
+def choice(value: Any) -> str:
+    """The string of a config choice, whether an enum member (typed config) or a plain string."""
+    return value.value if isinstance(value, enum.Enum) else str(value)
 
 
 @dataclasses.dataclass
@@ -114,12 +190,9 @@ class CollabConfig:
     human_vel_coeff: float = 0.5
     softmax_temperature: float = 1000.0
     self_collision: bool = True
-    # "bounded": skip link pairs that provably cannot touch (exact, faster); "every_tick": query
-    # every pair after every executed twist (sasgen/domains/collab/collision.py).
-    collision_schedule: str = "bounded"
-    # Human-search penalty added to the MIQP cost: "reference" = (dst² + dv²)² as in
-    # noisy_human_repair (double square, `domains.md` §6 item 15); "single" = dst² + dv².
-    human_penalty: str = "reference"
+    # sasgen/domains/collab/collision.py
+    collision_schedule: CollisionSchedule = CollisionSchedule.bounded
+    human_penalty: HumanPenalty = HumanPenalty.reference
     # The human's UserBot command order. Its target is the next MDP cell at the hand's own
     # height (z = 0.96), so both orders give the same command; the released one is kept.
     user_command: UserCommand = UserCommand.drop_z_first
@@ -155,21 +228,149 @@ class AlgoConfig:
     kind: AlgoKind = MISSING
     num_emitters: int = 1
     batch_size: int = 100  # per emitter; MAP-Elites takes the domain's batch size
-    ranker: str = "imp"
-    selection_rule: str = "mu"
-    restart_rule: str = "basic"
+    ranker: Ranker = Ranker["imp"]
+    selection_rule: SelectionRule = SelectionRule.mu
+    restart_rule: RestartRule = RestartRule.basic
     # Gradient arborescence (DSAS)
     lr: float = 1.0
-    grad_opt: str = "gradient_ascent"
+    grad_opt: GradOpt = GradOpt.gradient_ascent
     normalize_grad: bool = True
     # Surrogate-assisted outer loop (SAS / DSAS)
     inner_itrs: int = 10_000
     initial_sols: int = 100
     downsample: bool = True
-    # CMA-MAEGA zero-parent quirk (paper App. A; README, "Deviations"): "keep" (default) jumps
-    # to the origin as pyribs and the paper's runs do when no candidate entered the archive;
-    # "skip" keeps the solution point there (a fix, named in the README's deviations).
-    zero_parent: str = "keep"
+    # CMA-MAEGA zero-parent quirk (paper App. A; README, "Deviations").
+    zero_parent: ZeroParent = ZeroParent.keep
+
+
+class SurrogateKind(Choice):
+    """``surrogate.model``: the paper's two-stage occupancy model or the no-occupancy ablation."""
+
+    occupancy = "occupancy"
+    mlp = "mlp"
+
+
+class Fusion(Choice):
+    """Fusion of the downstream predictor's branches; ``auto`` = the paper's per-domain choice
+    (early for one occupancy channel, teleoperation; late for two, collaboration)."""
+
+    auto = "auto"
+    early = "early"
+    late = "late"
+
+
+class SurrogateOptimizer(Choice):
+    adamw = "adamw"  # reference code
+    adam = "adam"  # paper text, no weight decay
+
+
+class InferenceDtype(Choice):
+    """Convolution dtype of the inference net; ``auto`` = bfloat16 where supported."""
+
+    auto = "auto"
+    bfloat16 = "bfloat16"
+    float32 = "float32"
+    float64 = "float64"
+
+
+class JacobianDtype(Choice):
+    """Dtype of the differentiable net used for DSAS Jacobians."""
+
+    float32 = "float32"
+    float64 = "float64"
+
+
+@dataclasses.dataclass
+class OccupancyArchitecture:
+    """Occupancy predictor: channels of the three hidden transposed convolutions."""
+
+    hidden: List[int] = MISSING
+
+
+@dataclasses.dataclass
+class FusionArchitecture:
+    """Widths of the solution branch before and of the fused stack after the concatenation."""
+
+    solution_hidden: List[int] = MISSING
+    fused_hidden: List[int] = MISSING
+
+
+@dataclasses.dataclass
+class PredictorArchitecture:
+    """Downstream predictor; the resolved fusion style's sub-block is used."""
+
+    fusion: Fusion = MISSING
+    conv_channels: List[int] = MISSING
+    leaky_slope: float = MISSING
+    early: FusionArchitecture = dataclasses.field(default_factory=FusionArchitecture)
+    late: FusionArchitecture = dataclasses.field(default_factory=FusionArchitecture)
+
+
+@dataclasses.dataclass
+class MLPArchitecture:
+    """No-occupancy ablation: hidden widths."""
+
+    hidden: List[int] = MISSING
+
+
+@dataclasses.dataclass
+class SurrogateArchitecture:
+    """Layer sizes; the paper's live in ``conf/surrogate/<model>.yaml`` (one block per model)."""
+
+    occupancy: OccupancyArchitecture | None = None
+    predictor: PredictorArchitecture | None = None
+    mlp: MLPArchitecture | None = None
+
+
+@dataclasses.dataclass
+class SurrogateTraining:
+    """Surrogate training (paper App. B): per outer iteration, on the whole dataset."""
+
+    epochs: int = 100  # per network and outer iteration (occ_epochs / pred_epochs override)
+    occ_epochs: int | None = None  # None = epochs
+    pred_epochs: int | None = None  # None = epochs
+    lr: float = 1.0e-4
+    occ_lr: float | None = None  # None = lr
+    pred_lr: float | None = None  # None = lr
+    batch_size: int = 64
+    drop_last: bool = True  # datasets smaller than one batch train on one batch of all data
+    optimizer: SurrogateOptimizer = SurrogateOptimizer.adamw
+    weight_decay: float = 0.01  # AdamW only
+    betas: List[float] = dataclasses.field(default_factory=lambda: [0.9, 0.999])
+    warm_start: bool = True  # weights + optimizer state persist across outer iterations
+    max_loss: float = 1.0e8  # a batch loss above this (or NaN/inf) = divergence -> SurrogateError
+    # CPU-setting levers (README, "CPU preset"); the paper's training has both off.
+    standardize_targets: bool = False  # learn per-output z-scores of [objective/N, m1, m2]
+    min_steps: int = 0  # raise the epochs of a retrain to at least this many optimizer steps
+    # Exact cheaper layer forms in training (sasgen/surrogates/fast_train.py); false = the
+    # modules' own forward (same function, other float rounding).
+    fast_layers: bool = True
+
+
+@dataclasses.dataclass
+class SurrogateInference:
+    """Surrogate inference in the inner loop."""
+
+    fast: bool = True  # BatchNorm-folded, sub-pixel FastSurrogateNet; false = eager nets
+    # float32 is the paper's precision; README, "Surrogate inference precision".
+    dtype: InferenceDtype = InferenceDtype.float32
+    channels_last: bool = True
+    jacobian_dtype: JacobianDtype = JacobianDtype.float32
+    num_threads: int | None = None  # torch.set_num_threads; None = torch default
+    max_batch: int = 8192  # predict() processes larger inputs in chunks
+
+
+@dataclasses.dataclass
+class SurrogateConfig:
+    """The surrogate of SAS / DSAS (``conf/surrogate/*.yaml``; paper App. B)."""
+
+    name: str = MISSING
+    model: SurrogateKind = MISSING
+    # Dataset option: all grids of a batch = the first one's (the released code's metadata bug).
+    reproduce_metadata_bug: bool = False
+    architecture: SurrogateArchitecture = dataclasses.field(default_factory=SurrogateArchitecture)
+    training: SurrogateTraining = dataclasses.field(default_factory=SurrogateTraining)
+    inference: SurrogateInference = dataclasses.field(default_factory=SurrogateInference)
 
 
 class Isolation(str, enum.Enum):
@@ -183,11 +384,11 @@ class Isolation(str, enum.Enum):
 class EvalConfig:
     """Where evaluations run (`ecosystem.md` §6)."""
 
-    kind: str = "local"  # local | dask
+    kind: EvalKind = EvalKind.local
     address: str | None = None  # dask scheduler address; None = LocalCluster
     scheduler_file: str | None = None
     n_workers: int | None = None  # None = number of cores
-    chunk_size: int = 16  # solutions per task
+    chunk_size: int = 16  # solutions per task (measured best on teleop: 16)
     timeout_s: float = 60.0  # per-scenario wall-clock limit
     dashboard: bool = False
     # Interface of the servers sasgen starts (LocalCluster scheduler, workers, dashboard);
@@ -214,12 +415,12 @@ class Config:
 
     algo: AlgoConfig = dataclasses.field(default_factory=AlgoConfig)
     domain: DomainConfig = dataclasses.field(default_factory=DomainConfig)
-    surrogate: Any = None
+    surrogate: SurrogateConfig | None = None
     eval: EvalConfig = dataclasses.field(default_factory=EvalConfig)
     tracking: TrackingConfig = dataclasses.field(default_factory=TrackingConfig)
     seed: int = 0
     budget: int = 10_000
-    device: str = "auto"
+    device: Device = Device.auto
     progress: bool = True
     resume: str | None = None
     checkpoint: bool = True
@@ -241,6 +442,7 @@ def register_configs() -> None:
     cs.store(name="config_schema", node=Config)
     cs.store(group="domain", name="domain_schema", node=DomainConfig)
     cs.store(group="algo", name="algo_schema", node=AlgoConfig)
+    cs.store(group="surrogate", name="surrogate_schema", node=SurrogateConfig)
 
 
 class ConfigError(ValueError):
@@ -268,38 +470,62 @@ def _check_archive(key: str, arch: Any, *, soft: bool) -> None:
                  "must be set for a CMA-MAE archive")
 
 
-SURROGATE_MODELS = ("occupancy", "mlp")
-SURROGATE_OPTIMIZERS = ("adamw", "adam")
-INFERENCE_DTYPES = ("auto", "bfloat16", "float32", "float64")
-JACOBIAN_DTYPES = ("float32", "float64")
-"""Allowed surrogate values; :class:`sasgen.surrogates.SurrogateModel` checks the same sets."""
+SURROGATE_CONF_DIR = Path(__file__).resolve().parent / "conf" / "surrogate"
+"""The surrogate choices' YAML files: each holds its model's architecture (the paper's)."""
 
 
-def _one_of(block: Any, key: str, prefix: str, allowed: tuple[str, ...]) -> None:
-    value = block.get(key)
-    _require(value in allowed, f"{prefix}.{key}", f"must be one of {list(allowed)}, got {value!r}")
+def surrogate_settings(cfg: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """The complete surrogate config as a plain dict, checked: the one place of its rules.
 
+    Layers, lowest first: the :class:`SurrogateConfig` schema (training and inference defaults),
+    ``conf/surrogate/<model>.yaml`` (the model's architecture; ``model`` defaults to
+    ``occupancy``), then ``cfg`` itself, which may be partial (tests and benchmarks build models
+    from a few keys) or a whole composed block. Enum values come back as strings.
 
-def _check_surrogate(sur: Any) -> None:
-    """The surrogate block (``conf/surrogate/*.yaml``), so bad values fail before any work."""
-    _one_of(sur, "model", "surrogate", SURROGATE_MODELS)
-    train, inf = sur.get("training") or {}, sur.get("inference") or {}
-    if train:
-        _one_of(train, "optimizer", "surrogate.training", SURROGATE_OPTIMIZERS)
-        for key in ("epochs", "occ_epochs", "pred_epochs"):
-            v = train.get(key)
-            _require(v is None or int(v) >= 0, f"surrogate.training.{key}", f"must be >= 0, got {v}")
-        for key in ("lr", "occ_lr", "pred_lr"):
-            v = train.get(key)
-            _require(v is None or float(v) > 0, f"surrogate.training.{key}", f"must be > 0, got {v}")
-        _require(int(train.get("min_steps") or 0) >= 0, "surrogate.training.min_steps",
-                 f"must be >= 0, got {train.get('min_steps')}")
-        _require(int(train.get("batch_size", 64)) >= 2, "surrogate.training.batch_size",
-                 f"must be >= 2 (BatchNorm needs 2 rows), got {train.get('batch_size')}")
-    if inf:
-        _one_of(inf, "dtype", "surrogate.inference", INFERENCE_DTYPES)
-        _one_of(inf, "jacobian_dtype", "surrogate.inference", JACOBIAN_DTYPES)
-        _require(int(inf.get("max_batch", 1)) > 0, "surrogate.inference.max_batch", "must be > 0")
+    Args:
+        cfg: A mapping or DictConfig of surrogate settings; ``None`` = the occupancy surrogate.
+
+    Returns:
+        Every surrogate setting, with the enums as their names.
+
+    Raises:
+        ConfigError: On an unknown key, a wrong-typed or unknown value, a missing architecture
+            value or an out-of-range number, naming the key.
+    """
+    from omegaconf import DictConfig, OmegaConf
+    from omegaconf.errors import OmegaConfBaseException
+
+    if isinstance(cfg, DictConfig):
+        user: Any = OmegaConf.to_container(cfg, resolve=True, enum_to_str=True)
+    else:
+        user = {} if cfg is None else cfg
+    model = choice(user.get("model") or SurrogateKind.occupancy)
+    _require(model in SurrogateKind.__members__, "surrogate.model",
+             f"must be one of {list(SurrogateKind.__members__)}, got {model!r}")
+    base = OmegaConf.load(SURROGATE_CONF_DIR / f"{model}.yaml")
+    base.pop("defaults", None)
+    try:
+        merged = OmegaConf.merge(OmegaConf.structured(SurrogateConfig), base, user)
+        missing = sorted(OmegaConf.missing_keys(merged))
+    except OmegaConfBaseException as exc:
+        key = getattr(exc, "full_key", None) or "?"
+        raise ConfigError(f"invalid config: surrogate.{key}: {str(exc).splitlines()[0]}") from exc
+    _require(not missing, f"surrogate.{missing[0] if missing else ''}", "missing value")
+    out = OmegaConf.to_container(merged, resolve=True, enum_to_str=True)
+    for block in ("occupancy", "predictor") if model == "occupancy" else ("mlp",):
+        _require(out["architecture"][block] is not None, f"surrogate.architecture.{block}",
+                 f"the {model} surrogate needs this block")
+    train, inf = out["training"], out["inference"]
+    for key in ("epochs", "occ_epochs", "pred_epochs", "min_steps"):
+        v = train[key]
+        _require(v is None or v >= 0, f"surrogate.training.{key}", f"must be >= 0, got {v}")
+    for key in ("lr", "occ_lr", "pred_lr"):
+        v = train[key]
+        _require(v is None or v > 0, f"surrogate.training.{key}", f"must be > 0, got {v}")
+    _require(train["batch_size"] >= 2, "surrogate.training.batch_size",
+             f"must be >= 2 (BatchNorm needs 2 rows), got {train['batch_size']}")
+    _require(inf["max_batch"] > 0, "surrogate.inference.max_batch", "must be > 0")
+    return out
 
 
 def validate(cfg: Any, *, check_services: bool = False) -> None:
@@ -317,9 +543,7 @@ def validate(cfg: Any, *, check_services: bool = False) -> None:
     threads = cfg.get("threads")
     _require(threads is None or int(threads) >= 1, "threads",
              f"must be >= 1 or null (the CPUs the job has), got {threads}")
-    _require(str(cfg.device) in ("auto", "cpu", "cuda"), "device",
-             f"must be one of ['auto', 'cpu', 'cuda'], got {cfg.device!r}")
-    if str(cfg.device) == "cuda":
+    if choice(cfg.device) == "cuda":
         import torch
 
         _require(torch.cuda.is_available(), "device", "cuda requested but no GPU is available")
@@ -354,32 +578,21 @@ def validate(cfg: Any, *, check_services: bool = False) -> None:
     a = cfg.algo
     _require(a.num_emitters > 0, "algo.num_emitters", f"must be > 0, got {a.num_emitters}")
     _require(a.batch_size > 0, "algo.batch_size", f"must be > 0, got {a.batch_size}")
-    _require(a.ranker in _PYRIBS_RANKERS, "algo.ranker",
-             f"unknown ranker {a.ranker!r}")
-    _require(a.selection_rule in ("mu", "filter"), "algo.selection_rule",
-             f"must be one of ['mu', 'filter'], got {a.selection_rule!r}")
-    _require(a.restart_rule in ("basic", "no_improvement"), "algo.restart_rule",
-             f"must be one of ['basic', 'no_improvement'], got {a.restart_rule!r}")
-    _require(a.zero_parent in ("keep", "skip"), "algo.zero_parent",
-             f"must be one of ['keep', 'skip'], got {a.zero_parent!r}")
     if a.kind in (AlgoKind.sas, AlgoKind.dsas):
         _require(a.inner_itrs > 0, "algo.inner_itrs", f"must be > 0, got {a.inner_itrs}")
         _require(a.initial_sols > 0, "algo.initial_sols", f"must be > 0, got {a.initial_sols}")
-        _require(cfg.surrogate is not None and "name" in cfg.surrogate, "surrogate",
+        _require(cfg.surrogate is not None, "surrogate",
                  "the surrogate algorithms need a surrogate config (surrogate=occupancy|mlp)")
     if cfg.surrogate is not None:
-        _check_surrogate(cfg.surrogate)
-        inf = cfg.surrogate.get("inference") or {}
-        if inf.get("dtype") == "bfloat16" and a.kind in (AlgoKind.sas, AlgoKind.dsas):
+        inf = surrogate_settings(cfg.surrogate)["inference"]
+        if inf["dtype"] == "bfloat16" and a.kind in (AlgoKind.sas, AlgoKind.dsas):
             from sasgen.surrogates.model import bf16_conv_supported, resolve_device
 
-            dev = resolve_device(str(cfg.device))
+            dev = resolve_device(choice(cfg.device))
             _require(bf16_conv_supported(dev), "surrogate.inference.dtype",
                      f"bfloat16 convolutions are not supported on this {dev.type.upper()} "
                      "(oneDNN needs AMX or AVX512-BF16); use auto or float32")
     e = cfg.eval
-    _require(e.kind in ("local", "dask"), "eval.kind",
-             f"must be one of ['local', 'dask'], got {e.kind!r}")
     _require(e.chunk_size > 0, "eval.chunk_size", "must be > 0")
     _require(_finite(e.timeout_s) and e.timeout_s >= 0, "eval.timeout_s",
              "must be >= 0 (0 disables the limit)")
@@ -391,8 +604,6 @@ def validate(cfg: Any, *, check_services: bool = False) -> None:
         _check_services(cfg)
 
 
-_PYRIBS_RANKERS = ("imp", "2imp", "obj", "2obj", "rd", "2rd", "nov")
-_GRAD_OPTS = ("gradient_ascent", "adam")
 _TRACKING_SCHEMES = ("sqlite", "http", "https", "postgresql", "mysql", "mssql", "databricks")
 _SERVICE_TIMEOUT_S = 3.0
 
@@ -427,16 +638,10 @@ def _check_more(cfg: Any) -> None:
                  "domain.collab.human_vel_coeff", f"must be > 0, got {c.human_vel_coeff}")
         _require(_finite(c.softmax_temperature) and c.softmax_temperature > 0,
                  "domain.collab.softmax_temperature", f"must be > 0, got {c.softmax_temperature}")
-        _require(c.collision_schedule in ("bounded", "every_tick"), "domain.collab.collision_schedule",
-                 f"must be one of ['bounded', 'every_tick'], got {c.collision_schedule!r}")
-        _require(c.human_penalty in ("reference", "single"), "domain.collab.human_penalty",
-                 f"must be one of ['reference', 'single'], got {c.human_penalty!r}")
         _require(_finite(c.repair.time_limit_s) and c.repair.time_limit_s > 0,
                  "domain.collab.repair.time_limit_s", f"must be > 0, got {c.repair.time_limit_s}")
     if a.kind == AlgoKind.dsas:
         _require(_finite(a.lr) and a.lr > 0, "algo.lr", f"must be > 0, got {a.lr}")
-        _require(a.grad_opt in _GRAD_OPTS, "algo.grad_opt",
-                 f"must be one of {list(_GRAD_OPTS)}, got {a.grad_opt!r}")
     _require(bool(str(t.experiment).strip()), "tracking.experiment", "must not be empty")
     _require(t.run_name is None or bool(str(t.run_name).strip()), "tracking.run_name",
              "must not be empty (null = <algo>-<domain>-s<seed>)")
@@ -493,7 +698,7 @@ def _check_services(cfg: Any) -> None:
             err = _reachable(host, port)
             _require(err is None, "tracking.uri", f"cannot reach the tracking server {host}:{port} "
                      f"within {_SERVICE_TIMEOUT_S:g} s ({err})")
-    if e.kind == "dask":
+    if choice(e.kind) == "dask":
         address = e.address
         if e.scheduler_file:
             sf = Path(str(e.scheduler_file))

@@ -74,16 +74,10 @@ def test_unknown_group_option_fails():
         ("budget=-5", "budget"),
         ("budget=0", "budget"),
         ("algo.batch_size=0", "algo.batch_size"),
-        ("device=tpu", "device"),
         ("domain.final_archive.dims=[25]", "domain.final_archive.ranges"),
         ("domain.downsample_dims=[50,20]", "domain.downsample_dims[0]"),
         ("domain.search_archive.learning_rate=null", "domain.search_archive.learning_rate"),
-        ("eval.kind=ray", "eval.kind"),
-        ("algo.selection_rule=best", "algo.selection_rule"),
         ("domain.x0=[0.6]", "domain.x0"),
-        ("surrogate.inference.dtype=bf16", "surrogate.inference.dtype"),
-        ("surrogate.inference.jacobian_dtype=bfloat16", "surrogate.inference.jacobian_dtype"),
-        ("surrogate.training.optimizer=sgd", "surrogate.training.optimizer"),
         ("surrogate.training.batch_size=1", "surrogate.training.batch_size"),
         ("surrogate.training.lr=0", "surrogate.training.lr"),
     ],
@@ -92,6 +86,53 @@ def test_validation_names_the_key(override, key):
     cfg = compose_config([override])
     with pytest.raises(ConfigError, match=key.replace("[", r"\[").replace("]", r"\]")):
         validate(cfg)
+
+
+@pytest.mark.parametrize(
+    "overrides, key",
+    [
+        (["device=tpu"], "device"),
+        (["eval.kind=ray"], "eval.kind"),
+        (["eval.isolation=thread"], "eval.isolation"),
+        (["algo.selection_rule=best"], "algo.selection_rule"),
+        (["algo.restart_rule=never"], "algo.restart_rule"),
+        (["algo=cma_mae", "algo.ranker=best"], "algo.ranker"),
+        (["algo=dsas", "algo.zero_parent=maybe"], "algo.zero_parent"),
+        (["algo=dsas", "algo.grad_opt=sgd"], "algo.grad_opt"),
+        (["domain=collab1", "domain.collab.collision_schedule=sometimes"],
+         "domain.collab.collision_schedule"),
+        (["domain=collab1_human", "domain.collab.human_penalty=triple"],
+         "domain.collab.human_penalty"),
+        (["surrogate.model=gp"], "surrogate.model"),
+        (["surrogate.architecture.predictor.fusion=middle"], "surrogate.architecture.predictor.fusion"),
+        (["surrogate.inference.dtype=bf16"], "surrogate.inference.dtype"),
+        (["surrogate.inference.jacobian_dtype=bfloat16"], "surrogate.inference.jacobian_dtype"),
+        (["surrogate.training.optimizer=sgd"], "surrogate.training.optimizer"),
+        (["surrogate.training.epoch=3"], "surrogate.training.epoch"),
+    ],
+)
+def test_bad_choices_fail_at_composition_naming_the_key(overrides, key):
+    with pytest.raises(ConfigCompositionException) as info:
+        compose_config(overrides)
+    text = f"{info.value} {info.value.__cause__}"
+    assert key in text
+
+
+def test_surrogate_defaults_live_once():
+    """Training / inference defaults are the schema's, the architecture is the YAML's."""
+    from sasgen.config import SURROGATE_CONF_DIR, SurrogateConfig, surrogate_settings
+
+    for path in SURROGATE_CONF_DIR.glob("*.yaml"):
+        raw = OmegaConf.load(path)
+        assert "training" not in raw, f"{path.name} repeats the schema's training defaults"
+        assert set(raw.get("inference", {})) <= {"channels_last"}, path.name
+    schema = OmegaConf.structured(SurrogateConfig)
+    assert all(schema.architecture[k] is None for k in ("occupancy", "predictor", "mlp"))
+    composed = OmegaConf.to_container(compose_config(["surrogate=occupancy"]).surrogate,
+                                      resolve=True, enum_to_str=True)
+    assert surrogate_settings(composed) == composed == surrogate_settings(None)
+    assert surrogate_settings({"model": "mlp"})["architecture"]["mlp"]["hidden"] == [
+        128, 256, 256, 256, 128]
 
 
 def test_config_roundtrips_to_yaml():

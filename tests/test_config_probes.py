@@ -36,20 +36,14 @@ PROBES = [
     (["domain.teleop.waypoint_start=[0.41]"], "domain.teleop.waypoint_start"),
     (["domain.teleop.num_waypoints=4"], "domain.teleop.num_waypoints"),
     (["domain=collab1", "domain.collab.human_vel_coeff=0"], "domain.collab.human_vel_coeff"),
-    (["domain=collab1", "domain.collab.collision_schedule=sometimes"],
-     "domain.collab.collision_schedule"),
     (["domain=collab1", "domain.collab.repair.time_limit_s=0"], "domain.collab.repair.time_limit_s"),
-    (["algo=dsas", "algo.grad_opt=foo"], "algo.grad_opt"),
     (["algo=dsas", "algo.lr=-1"], "algo.lr"),
-    (["algo=dsas", "algo.zero_parent=maybe"], "algo.zero_parent"),
-    (["algo=cma_mae", "algo.ranker=best"], "algo.ranker"),
     (["algo=sas", "algo.inner_itrs=0"], "algo.inner_itrs"),
     (["algo=sas", "surrogate.training.lr=0"], "surrogate.training.lr"),
     (["algo=sas", "surrogate.training.min_steps=-3"], "surrogate.training.min_steps"),
     (["seed=-1"], "seed"),
     (["budget=-5"], "budget"),
     (["threads=0"], "threads"),
-    (["device=tpu"], "device"),
     (["tracking.uri=http://127.0.0.1:1"], "tracking.uri"),
     (["tracking.uri=foo://bar"], "tracking.uri"),
     (["tracking.uri=file:///tmp/mlruns"], "tracking.uri"),
@@ -69,7 +63,7 @@ def test_probe_fails_early_naming_its_key(overrides, key):
 
 
 @pytest.mark.parametrize("override", ["tracking.heatmap_every=-1", "domain.teleop.user_command=z",
-                                      "algo.unknown_key=1"])
+                                      "algo.unknown_key=1", "device=tpu", "algo.ranker=best"])
 def test_unknown_or_removed_keys_fail_at_composition(override):
     with pytest.raises(ConfigCompositionException):
         compose_config([override])
@@ -91,14 +85,21 @@ def test_cli_prints_one_line_exits_2_and_creates_no_run(tmp_path):
 
     uri = f"sqlite:///{tmp_path}/mlflow.db"
     MlflowClient(tracking_uri=uri).search_experiments()  # an existing, empty store
+    env = {k: v for k, v in os.environ.items() if k != "HYDRA_FULL_ERROR"}
     proc = subprocess.run(
+        [sys.executable, "-m", "sasgen", "algo=dsas", "algo.lr=-1", f"tracking.uri={uri}",
+         f"hydra.run.dir={tmp_path / 'run'}"],
+        cwd=ROOT, capture_output=True, text=True, timeout=300, env=env)
+    assert proc.returncode == 2
+    assert "invalid config: algo.lr:" in proc.stderr
+    assert "Traceback" not in proc.stderr
+    # A bad choice (an enum) already fails when Hydra composes, naming the key and the choices.
+    bad = subprocess.run(
         [sys.executable, "-m", "sasgen", "algo=dsas", "algo.grad_opt=foo", f"tracking.uri={uri}",
          f"hydra.run.dir={tmp_path / 'run'}"],
-        cwd=ROOT, capture_output=True, text=True, timeout=300,
-        env={k: v for k, v in os.environ.items() if k != "HYDRA_FULL_ERROR"})
-    assert proc.returncode == 2
-    assert "invalid config: algo.grad_opt:" in proc.stderr
-    assert "Traceback" not in proc.stderr
+        cwd=ROOT, capture_output=True, text=True, timeout=300, env=env)
+    assert bad.returncode != 0 and "Traceback" not in bad.stderr
+    assert "algo.grad_opt" in bad.stderr and "gradient_ascent" in bad.stderr
     client = MlflowClient(tracking_uri=uri)
     assert all(not client.search_runs([e.experiment_id]) for e in client.search_experiments())
     assert not (tmp_path / "run" / "metrics.jsonl").exists()

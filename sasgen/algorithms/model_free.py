@@ -14,7 +14,7 @@ from ribs.emitters import GaussianEmitter
 from ribs.schedulers import Scheduler
 
 from sasgen.algorithms.base import SearchAlgorithm
-from sasgen.config import AlgoKind
+from sasgen.config import AlgoKind, choice
 from sasgen.domains.base import Domain
 from sasgen.eval.base import Evaluator
 from sasgen.qd.archives import archive_metrics, make_scheduler_archive
@@ -50,10 +50,10 @@ def build_emitters(
                 archive,
                 x0=domain.x0,
                 sigma0=domain.sigma0,
-                ranker=algo_cfg.ranker,
+                ranker=choice(algo_cfg.ranker),
                 es="cma_es",
-                selection_rule=algo_cfg.selection_rule,
-                restart_rule=algo_cfg.restart_rule,
+                selection_rule=choice(algo_cfg.selection_rule),
+                restart_rule=choice(algo_cfg.restart_rule),
                 bounds=None,
                 batch_size=int(algo_cfg.batch_size),
                 seed=int(s),

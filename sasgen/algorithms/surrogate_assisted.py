@@ -22,7 +22,7 @@ from ribs.emitters import EvolutionStrategyEmitter
 from ribs.schedulers import Scheduler
 
 from sasgen.algorithms.base import FAILED_OBJECTIVE, SearchAlgorithm
-from sasgen.config import AlgoKind
+from sasgen.config import AlgoKind, choice
 from sasgen.domains.base import Domain, ScenarioResult
 from sasgen.eval.base import Evaluator
 from sasgen.qd.archives import make_scheduler_archive
@@ -107,7 +107,7 @@ class SurrogateAssistedSearch(SearchAlgorithm):
         )
         self.dataset = SurrogateDataset(
             solution_dim=domain.solution_dim, occupancy_channels=domain.occupancy_channels,
-            reproduce_metadata_bug=bool(_get(surrogate_cfg, "reproduce_metadata_bug", False)),
+            reproduce_metadata_bug=bool(self.model.cfg["reproduce_metadata_bug"]),
         )
         self.surrogate_archive = None
         self.totals = {"zero_parent": 0, "nonfinite_predictions": 0, "train_failures": 0,
@@ -192,14 +192,15 @@ class SurrogateAssistedSearch(SearchAlgorithm):
             seed=int(self.rng.integers(2**31)),
         )
         seeds = self.rng.integers(0, 2**31 - 1, size=int(cfg.num_emitters))
-        common = dict(x0=self.domain.x0, sigma0=self.domain.sigma0, ranker=cfg.ranker,
-                      selection_rule=cfg.selection_rule, restart_rule=cfg.restart_rule,
+        common = dict(x0=self.domain.x0, sigma0=self.domain.sigma0, ranker=choice(cfg.ranker),
+                      selection_rule=choice(cfg.selection_rule),
+                      restart_rule=choice(cfg.restart_rule),
                       bounds=None, batch_size=int(cfg.batch_size))
         if self.dqd:
             emitters = [
                 CountingGradientArborescenceEmitter(
-                    archive, zero_parent=cfg.zero_parent, lr=float(cfg.lr),
-                    grad_opt=cfg.grad_opt, normalize_grad=bool(cfg.normalize_grad),
+                    archive, zero_parent=choice(cfg.zero_parent), lr=float(cfg.lr),
+                    grad_opt=choice(cfg.grad_opt), normalize_grad=bool(cfg.normalize_grad),
                     es="cma_es", seed=int(s), **common)
                 for s in seeds
             ]
@@ -290,10 +291,3 @@ class SurrogateAssistedSearch(SearchAlgorithm):
         data_path = sdir / "dataset.npz"
         self.dataset.save(data_path)
         return [(model_path, "surrogate"), (data_path, "surrogate")]
-
-
-def _get(cfg: Any, key: str, default: Any) -> Any:
-    try:
-        return cfg.get(key, default)
-    except AttributeError:
-        return default

@@ -18,10 +18,7 @@ progress: true         # progress bar (silent when stdout is not a terminal)
 resume: null           # path of a run dir to continue (see README, "Resume")
 checkpoint: true
 
-tracking:
-  enabled: true
-  uri: sqlite:///mlflow.db
-  experiment: sasgen
+# tracking (enabled, uri sqlite:///mlflow.db, experiment sasgen): TrackingConfig's defaults
 
 hydra:
   callbacks:

@@ -37,14 +37,14 @@ class Evaluator(abc.ABC):
 
 def build_evaluator(eval_cfg: Any, domain_cfg: Any) -> Evaluator:
     """Builds the evaluator named by ``eval_cfg.kind`` (``local`` or ``dask``)."""
-    kind = str(eval_cfg.kind)
+    kind = str(eval_cfg.kind)  # an EvalKind, checked when the config is composed
     if kind == "local":
         from sasgen.eval.local import SerialEvaluator
 
         return SerialEvaluator(
             domain_cfg=domain_cfg,
             timeout_s=float(eval_cfg.timeout_s),
-            isolation=eval_cfg.get("isolation", "process"),
+            isolation=eval_cfg.isolation,
         )
     if kind == "dask":
         from sasgen.eval.dask import DaskEvaluator
@@ -57,6 +57,6 @@ def build_evaluator(eval_cfg: Any, domain_cfg: Any) -> Evaluator:
             chunk_size=int(eval_cfg.chunk_size),
             timeout_s=float(eval_cfg.timeout_s),
             dashboard=bool(eval_cfg.dashboard),
-            host=str(eval_cfg.get("host", "127.0.0.1")),
+            host=str(eval_cfg.host),
         )
     raise ValueError(f"eval.kind must be one of ['local', 'dask'], got {kind!r}")

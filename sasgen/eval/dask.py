@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from sasgen.config import EvalConfig
 from sasgen.domains.base import ScenarioResult
 from sasgen.eval.base import Evaluator
 from sasgen.eval.local import domain_cfg_dict
@@ -66,7 +67,8 @@ class DaskEvaluator(Evaluator):
         address: Scheduler address of an existing cluster (None: start a LocalCluster).
         scheduler_file: Scheduler file of an existing cluster.
         n_workers: LocalCluster workers (None: number of cores).
-        chunk_size: Solutions per task.
+        chunk_size: Solutions per task (default: ``eval.chunk_size``'s, as for the other
+            defaults here, from :class:`~sasgen.config.EvalConfig`).
         timeout_s: Per-scenario wall-clock limit (0 disables it).
         dashboard: Start the LocalCluster dashboard on ``host:8787`` (needs bokeh: the
             ``dashboard`` extra).
@@ -80,10 +82,10 @@ class DaskEvaluator(Evaluator):
         address: str | None = None,
         scheduler_file: str | None = None,
         n_workers: int | None = None,
-        chunk_size: int = 4,
-        timeout_s: float = 60.0,
-        dashboard: bool = False,
-        host: str = "127.0.0.1",
+        chunk_size: int = EvalConfig.chunk_size,
+        timeout_s: float = EvalConfig.timeout_s,
+        dashboard: bool = EvalConfig.dashboard,
+        host: str = EvalConfig.host,
     ) -> None:
         from distributed import Client, LocalCluster
 

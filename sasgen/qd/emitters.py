@@ -7,6 +7,8 @@ from typing import Callable
 import numpy as np
 from ribs.emitters import EmitterBase, EvolutionStrategyEmitter, GradientArborescenceEmitter
 
+from sasgen.config import ZeroParent
+
 __all__ = [
     "CountingGradientArborescenceEmitter",
     "RestartSafeEvolutionStrategyEmitter",
@@ -100,8 +102,7 @@ class CountingGradientArborescenceEmitter(GradientArborescenceEmitter):
     """
 
     def __init__(self, archive, *, zero_parent: str = "keep", **kwargs) -> None:
-        if zero_parent not in ("keep", "skip"):
-            raise ValueError(f"zero_parent must be 'keep' or 'skip', got {zero_parent!r}")
+        zero_parent = ZeroParent(zero_parent).value  # ValueError on an unknown rule
         super().__init__(archive, **kwargs)
         self.zero_parent = zero_parent
         self.zero_parent_events = 0

@@ -4,9 +4,10 @@ The three commands (``python -m sasgen.report``, ``python -m sasgen.report.surro
 ``python -m sasgen.report.replay``) take Hydra-style ``key=value`` arguments. They are not Hydra
 apps: Hydra would treat ``experiment=<name>`` as the ``conf/experiment/`` config group of the
 main app and rejects comma values such as ``cell=3,40`` outside multirun. Instead each command
-has a structured schema (a dataclass, as in :mod:`sasgen.config`), its defaults are read from the
-matching section of ``conf/report.yaml`` when that file exists, and the arguments are merged on
-top with OmegaConf: a mistyped key or a wrong-typed value fails with a message naming the key.
+has a structured schema (a dataclass, as in :mod:`sasgen.config`) that holds its defaults; the
+matching section of ``conf/report.yaml`` (site overrides, empty as shipped) and then the
+arguments are merged on top with OmegaConf: a mistyped key or a wrong-typed value fails with a
+message naming the key.
 """
 
 from __future__ import annotations
@@ -168,7 +169,7 @@ def _list_fields(schema: type) -> set[str]:
 def parse_args(
     schema: type[T], section: str, argv: list[str] | None = None, *, flags: tuple[str, ...] = ()
 ) -> DictConfig:
-    """Builds a command's config: schema defaults < ``conf/report.yaml`` section < arguments.
+    """Builds a command's config: schema defaults < ``conf/report.yaml`` overrides < arguments.
 
     Args:
         schema: The command's dataclass.

@@ -7,13 +7,7 @@
 """
 
 from sasgen.surrogates.dataset import SurrogateDataset
-from sasgen.surrogates.model import (
-    DEFAULT_CONFIG,
-    SurrogateError,
-    SurrogateModel,
-    merge_config,
-    resolve_device,
-)
+from sasgen.surrogates.model import SurrogateError, SurrogateModel, resolve_device
 from sasgen.surrogates.networks import (
     FastSurrogateNet,
     MLPNet,
@@ -24,7 +18,6 @@ from sasgen.surrogates.networks import (
 from sasgen.surrogates.scoring import SurrogateJacobianScores, SurrogateScorer, SurrogateScores
 
 __all__ = [
-    "DEFAULT_CONFIG",
     "FastSurrogateNet",
     "MLPNet",
     "OccupancyNet",
@@ -35,7 +28,6 @@ __all__ = [
     "SurrogateModel",
     "SurrogateScorer",
     "SurrogateScores",
-    "merge_config",
     "resolve_device",
     "resolve_fusion",
 ]

@@ -26,12 +26,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from sasgen.config import (
-    INFERENCE_DTYPES,
-    JACOBIAN_DTYPES,
-    SURROGATE_MODELS,
-    SURROGATE_OPTIMIZERS,
-)
+from sasgen.config import surrogate_settings
 from sasgen.surrogates.dataset import SurrogateDataset
 from sasgen.surrogates.fast_train import occupancy_forward, predict_forward
 from sasgen.surrogates.networks import (
@@ -43,11 +38,9 @@ from sasgen.surrogates.networks import (
 )
 
 __all__ = [
-    "DEFAULT_CONFIG",
     "SurrogateError",
     "SurrogateModel",
     "bf16_conv_supported",
-    "merge_config",
     "resolve_device",
 ]
 
@@ -56,86 +49,6 @@ logger = logging.getLogger(__name__)
 
 class SurrogateError(RuntimeError):
     """The surrogate cannot be trained or used (divergence, non-finite weights, bad device)."""
-
-
-DEFAULT_CONFIG: dict[str, Any] = {
-    "name": "occupancy",
-    # "occupancy": the paper's two-stage model; "mlp": no-occupancy ablation.
-    "model": "occupancy",
-    "architecture": {
-        "occupancy": {"hidden": [32, 16, 8]},
-        "predictor": {
-            # auto: early fusion for 1 occupancy channel (teleop SAPredictNet), late for 2
-            # (collaboration PredictNet), `search.md` §6.2.
-            "fusion": "auto",
-            "conv_channels": [16, 32, 64, 128],
-            "leaky_slope": 0.01,
-            "early": {"solution_hidden": [128], "fused_hidden": [256, 128]},
-            "late": {"solution_hidden": [128, 256, 128], "fused_hidden": []},
-        },
-        "mlp": {"hidden": [128, 256, 256, 256, 128]},
-    },
-    "training": {
-        "epochs": 100,
-        "occ_epochs": None,  # None = epochs
-        "pred_epochs": None,  # None = epochs
-        "lr": 1.0e-4,
-        "occ_lr": None,  # None = lr
-        "pred_lr": None,  # None = lr
-        "batch_size": 64,
-        "drop_last": True,
-        "optimizer": "adamw",  # adamw (reference code) | adam (paper text, no weight decay)
-        "weight_decay": 0.01,  # AdamW only
-        "betas": [0.9, 0.999],
-        "warm_start": True,  # keep weights + optimizer state across train() calls
-        "max_loss": 1.0e8,  # a batch loss above this (or non-finite) counts as divergence
-        # CPU-setting levers (README, "CPU preset"); both off = the paper's training.
-        "standardize_targets": False,  # train on per-output z-scores of the dataset's targets
-        "min_steps": 0,  # at least this many optimizer steps per network and retrain
-        # Exact re-arrangements of slow layers during training (sasgen/surrogates/fast_train.py);
-        # false = the modules' own forward (same function, other float rounding).
-        "fast_layers": True,
-    },
-    "inference": {
-        "fast": True,  # BatchNorm-folded FastSurrogateNet; False = eager nets in eval mode
-        "dtype": "float32",  # float32 | bfloat16 | float64 | auto: dtype of the convolutions
-        "channels_last": True,
-        "jacobian_dtype": "float32",  # float32 | float64: net used for autograd Jacobians
-        "num_threads": None,  # torch.set_num_threads at construction; None = leave as is
-        "max_batch": 8192,  # predict() processes larger inputs in chunks
-    },
-    "reproduce_metadata_bug": False,  # dataset option, `search.md` §6.4 (read by the caller)
-}
-
-
-def merge_config(cfg: Mapping[str, Any] | None) -> dict[str, Any]:
-    """Deep-merges a user config (dict or OmegaConf DictConfig) over :data:`DEFAULT_CONFIG`.
-
-    Raises:
-        ValueError: On keys that :data:`DEFAULT_CONFIG` does not know (typos), except below
-            ``architecture`` sub-blocks that are free-form.
-    """
-    if cfg is not None and not isinstance(cfg, dict):
-        try:
-            from omegaconf import OmegaConf
-
-            cfg = OmegaConf.to_container(cfg, resolve=True)  # type: ignore[assignment]
-        except Exception:  # noqa: BLE001 - any mapping works
-            cfg = dict(cfg)
-
-    def merge(base: dict[str, Any], over: Mapping[str, Any], path: str, strict: bool) -> dict:
-        out = copy.deepcopy(base)
-        for key, value in over.items():
-            if strict and key not in base:
-                raise ValueError(f"unknown surrogate config key {path}{key!r}")
-            if isinstance(value, Mapping) and isinstance(base.get(key), dict):
-                sub_strict = strict and not path.startswith("architecture")
-                out[key] = merge(base[key], value, f"{path}{key}.", sub_strict)
-            else:
-                out[key] = copy.deepcopy(value)
-        return out
-
-    return merge(DEFAULT_CONFIG, cfg or {}, "", True)
 
 
 def resolve_device(device: str | torch.device) -> torch.device:
@@ -171,8 +84,6 @@ def bf16_conv_supported(device: torch.device | str = "cpu") -> bool:
 def _conv_dtype(name: str, device: torch.device) -> torch.dtype:
     if name == "auto":
         return torch.bfloat16 if bf16_conv_supported(device) else torch.float32
-    if name not in INFERENCE_DTYPES:
-        raise ValueError(f"inference dtype must be one of {list(INFERENCE_DTYPES)}, got {name!r}")
     if name == "bfloat16" and not bf16_conv_supported(device):
         raise SurrogateError(
             f"surrogate.inference.dtype=bfloat16: this {device.type.upper()} has no bfloat16 "
@@ -189,7 +100,9 @@ class SurrogateModel:
         solution_dim: Model input size (9 teleop / collaboration, 11 human search).
         occupancy_channels: Occupancy grids (1 teleop, 2 collaboration).
         objective_norm: N; targets are ``search_objective / N`` (kept for bookkeeping).
-        cfg: Surrogate config (``conf/surrogate/*.yaml``), merged over :data:`DEFAULT_CONFIG`.
+        cfg: Surrogate config (``conf/surrogate/*.yaml``), whole or partial: structured by
+            :func:`sasgen.config.surrogate_settings` (schema defaults, the model's YAML
+            architecture, then ``cfg``), which also checks it.
         device: ``"auto"`` | ``"cpu"`` | ``"cuda"``.
         seed: Seeds the weight initialization (without touching the global torch RNG) and the
             batch-shuffling generator (the reference uses ``seed + 420``, `search.md` §6.3).
@@ -205,11 +118,8 @@ class SurrogateModel:
         device: str | torch.device = "auto",
         seed: int = 0,
     ):
-        self.cfg = merge_config(cfg)
-        self.kind = str(self.cfg["model"])
-        if self.kind not in SURROGATE_MODELS:
-            raise ValueError(f"surrogate model must be one of {list(SURROGATE_MODELS)}, "
-                             f"got {self.kind!r}")
+        self.cfg = surrogate_settings(cfg)
+        self.kind = self.cfg["model"]
         self.solution_dim = int(solution_dim)
         self.occupancy_channels = int(occupancy_channels)
         if self.kind == "occupancy" and self.occupancy_channels < 1:
@@ -225,16 +135,11 @@ class SurrogateModel:
             train["pred_epochs"] if train["pred_epochs"] is not None else train["epochs"]
         )
         self.batch_size = int(train["batch_size"])
-        if self.batch_size < 2:
-            raise ValueError("batch_size must be >= 2 (BatchNorm needs 2 rows)")
         inf = self.cfg["inference"]
         if inf["num_threads"]:
             torch.set_num_threads(int(inf["num_threads"]))
-        self.conv_dtype = _conv_dtype(str(inf["dtype"]), self.device)
-        if str(inf["jacobian_dtype"]) not in JACOBIAN_DTYPES:
-            raise ValueError(f"jacobian_dtype must be one of {list(JACOBIAN_DTYPES)}, "
-                             f"got {inf['jacobian_dtype']!r}")
-        self.jacobian_dtype = _DTYPES[str(inf["jacobian_dtype"])]
+        self.conv_dtype = _conv_dtype(inf["dtype"], self.device)
+        self.jacobian_dtype = _DTYPES[inf["jacobian_dtype"]]
         self.generator = torch.Generator(device="cpu")
         self.generator.manual_seed(self.seed)
         self.rounds = 0  # completed train() calls
@@ -279,15 +184,12 @@ class SurrogateModel:
 
     def _optimizer(self, net: nn.Module, lr: float) -> torch.optim.Optimizer:
         train = self.cfg["training"]
-        name = str(train["optimizer"]).lower()
         betas = tuple(float(b) for b in train["betas"])
-        if name == "adamw":
+        if train["optimizer"] == "adamw":
             return torch.optim.AdamW(
                 net.parameters(), lr=lr, betas=betas, weight_decay=float(train["weight_decay"])
             )
-        if name == "adam":
-            return torch.optim.Adam(net.parameters(), lr=lr, betas=betas)
-        raise ValueError(f"optimizer must be one of {list(SURROGATE_OPTIMIZERS)}, got {name!r}")
+        return torch.optim.Adam(net.parameters(), lr=lr, betas=betas)
 
     def _nets(self) -> list[nn.Module]:
         return [n for n in (self.occ_net, self.pred_net) if n is not None]

@@ -11,8 +11,8 @@ The paper's surrogate (App. B, Fig. 6) predicts in two stages (`search.md` §6.1
 
 :class:`MLPNet` is the no-occupancy ablation (θ -> objective and measures only).
 
-Layer sizes come from the ``architecture`` block of the surrogate config
-(``conf/surrogate/occupancy.yaml``); the defaults below are the paper's.
+Layer sizes come from the ``architecture`` block of the surrogate config; the paper's are in
+``conf/surrogate/occupancy.yaml`` and ``conf/surrogate/mlp.yaml`` (no defaults here).
 """
 
 from __future__ import annotations
@@ -44,17 +44,6 @@ GRID_SIZE = 32
 
 NUM_OUTPUTS = 3
 """Downstream outputs: ``[objective / N, m1, m2]`` (`search.md` §6.2)."""
-
-_PAPER_LATE = {"solution_hidden": [128, 256, 128], "fused_hidden": []}
-_PAPER_EARLY = {"solution_hidden": [128], "fused_hidden": [256, 128]}
-
-
-def _get(cfg: Mapping[str, Any] | None, key: str, default: Any) -> Any:
-    if cfg is None:
-        return default
-    value = cfg.get(key, default)
-    return default if value is None else value
-
 
 def resolve_fusion(fusion: str, occupancy_channels: int) -> str:
     """Resolves the fusion style of :class:`PredictNet`.
@@ -99,7 +88,7 @@ class OccupancyNet(nn.Module):
         hidden: Channels of the three hidden transposed convolutions.
     """
 
-    def __init__(self, *, solution_dim: int, channels: int, hidden: Sequence[int] = (32, 16, 8)):
+    def __init__(self, *, solution_dim: int, channels: int, hidden: Sequence[int]):
         super().__init__()
         if len(hidden) != 3:
             raise ValueError("OccupancyNet needs exactly 3 hidden widths (1->4->8->16->32)")
@@ -122,14 +111,10 @@ class OccupancyNet(nn.Module):
 
     @classmethod
     def from_config(
-        cls, cfg: Mapping[str, Any] | None, *, solution_dim: int, channels: int
+        cls, cfg: Mapping[str, Any], *, solution_dim: int, channels: int
     ) -> OccupancyNet:
-        """Builds the net from the ``architecture.occupancy`` config block."""
-        return cls(
-            solution_dim=solution_dim,
-            channels=channels,
-            hidden=list(_get(cfg, "hidden", [32, 16, 8])),
-        )
+        """Builds the net from the ``architecture.occupancy`` config block (``hidden``)."""
+        return cls(solution_dim=solution_dim, channels=channels, hidden=list(cfg["hidden"]))
 
     def logits(self, x: torch.Tensor) -> torch.Tensor:
         """Pre-softmax grids ``(B, C, 32, 32)`` for solutions ``x`` of shape ``(B, d)``."""
@@ -172,16 +157,13 @@ class PredictNet(nn.Module):
         solution_dim: int,
         channels: int,
         fusion: str,
-        conv_channels: Sequence[int] = (16, 32, 64, 128),
-        solution_hidden: Sequence[int] | None = None,
-        fused_hidden: Sequence[int] | None = None,
-        leaky_slope: float = 0.01,
+        conv_channels: Sequence[int],
+        solution_hidden: Sequence[int],
+        fused_hidden: Sequence[int],
+        leaky_slope: float,
     ):
         super().__init__()
         fusion = resolve_fusion(fusion, channels)
-        preset = _PAPER_EARLY if fusion == "early" else _PAPER_LATE
-        solution_hidden = preset["solution_hidden"] if solution_hidden is None else solution_hidden
-        fused_hidden = preset["fused_hidden"] if fused_hidden is None else fused_hidden
         if len(conv_channels) != 4:
             raise ValueError("PredictNet needs exactly 4 conv widths (32->16->8->4->1)")
         self.solution_dim = int(solution_dim)
@@ -207,7 +189,7 @@ class PredictNet(nn.Module):
 
     @classmethod
     def from_config(
-        cls, cfg: Mapping[str, Any] | None, *, solution_dim: int, channels: int
+        cls, cfg: Mapping[str, Any], *, solution_dim: int, channels: int
     ) -> PredictNet:
         """Builds the net from the ``architecture.predictor`` config block.
 
@@ -215,17 +197,16 @@ class PredictNet(nn.Module):
         one sub-block per fusion style (``early`` / ``late``) with ``solution_hidden`` and
         ``fused_hidden``; the resolved style's sub-block is used.
         """
-        fusion = resolve_fusion(str(_get(cfg, "fusion", "auto")), channels)
-        preset = _PAPER_EARLY if fusion == "early" else _PAPER_LATE
-        sub = _get(cfg, fusion, None)
+        fusion = resolve_fusion(str(cfg["fusion"]), channels)
+        sub = cfg[fusion]
         return cls(
             solution_dim=solution_dim,
             channels=channels,
             fusion=fusion,
-            conv_channels=list(_get(cfg, "conv_channels", [16, 32, 64, 128])),
-            solution_hidden=list(_get(sub, "solution_hidden", preset["solution_hidden"])),
-            fused_hidden=list(_get(sub, "fused_hidden", preset["fused_hidden"])),
-            leaky_slope=float(_get(cfg, "leaky_slope", 0.01)),
+            conv_channels=list(cfg["conv_channels"]),
+            solution_hidden=list(sub["solution_hidden"]),
+            fused_hidden=list(sub["fused_hidden"]),
+            leaky_slope=float(cfg["leaky_slope"]),
         )
 
     def forward(self, x: torch.Tensor, occupancy: torch.Tensor) -> torch.Tensor:
@@ -248,19 +229,16 @@ class MLPNet(nn.Module):
         hidden: Hidden widths.
     """
 
-    def __init__(self, *, solution_dim: int, hidden: Sequence[int] = (128, 256, 256, 256, 128)):
+    def __init__(self, *, solution_dim: int, hidden: Sequence[int]):
         super().__init__()
         self.solution_dim = int(solution_dim)
         self.layers, feats = _mlp(hidden, self.solution_dim)
         self.head = nn.Linear(feats, NUM_OUTPUTS)
 
     @classmethod
-    def from_config(cls, cfg: Mapping[str, Any] | None, *, solution_dim: int) -> MLPNet:
+    def from_config(cls, cfg: Mapping[str, Any], *, solution_dim: int) -> MLPNet:
         """Builds the net from the ``architecture.mlp`` config block (``hidden``)."""
-        return cls(
-            solution_dim=solution_dim,
-            hidden=list(_get(cfg, "hidden", [128, 256, 256, 256, 128])),
-        )
+        return cls(solution_dim=solution_dim, hidden=list(cfg["hidden"]))
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         """Predicts ``(B, 3)`` from θ ``(B, d)``."""

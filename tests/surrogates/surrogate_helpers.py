@@ -76,3 +76,38 @@ class CollabLikeDomain:
     def surrogate_extra_measures(self, s):
         xs = s[:, [1, 4, 7]]
         return torch.stack([xs[:, 0] - 0.52, 2.0 * xs[:, 1], xs[:, 2] ** 2], dim=1)
+
+
+def _paper_architecture() -> dict:
+    from sasgen.config import surrogate_settings
+
+    arch = surrogate_settings({"model": "occupancy"})["architecture"]
+    arch["mlp"] = surrogate_settings({"model": "mlp"})["architecture"]["mlp"]
+    return arch
+
+
+PAPER_ARCH = _paper_architecture()
+"""The paper's layer sizes, read from ``conf/surrogate/{occupancy,mlp}.yaml`` (their one home)."""
+
+
+def occ_net(*, solution_dim: int, channels: int):
+    """The paper's occupancy net."""
+    from sasgen.surrogates.networks import OccupancyNet
+
+    return OccupancyNet.from_config(PAPER_ARCH["occupancy"], solution_dim=solution_dim,
+                                    channels=channels)
+
+
+def pred_net(*, solution_dim: int, channels: int, fusion: str = "auto"):
+    """The paper's downstream predictor (``fusion`` forced when not ``auto``)."""
+    from sasgen.surrogates.networks import PredictNet
+
+    return PredictNet.from_config({**PAPER_ARCH["predictor"], "fusion": fusion},
+                                  solution_dim=solution_dim, channels=channels)
+
+
+def mlp_net(*, solution_dim: int):
+    """The paper's no-occupancy ablation net."""
+    from sasgen.surrogates.networks import MLPNet
+
+    return MLPNet.from_config(PAPER_ARCH["mlp"], solution_dim=solution_dim)

@@ -9,7 +9,8 @@ import pytest
 import torch
 from surrogate_helpers import synthetic
 
-from sasgen.surrogates import SurrogateDataset, SurrogateError, SurrogateModel, merge_config
+from sasgen.config import ConfigError
+from sasgen.surrogates import SurrogateDataset, SurrogateError, SurrogateModel
 
 FAST_TRAIN = {"training": {"epochs": 3, "batch_size": 16}}
 
@@ -71,7 +72,7 @@ def test_training_reduces_loss(channels):
 
 
 def test_mlp_ablation_trains_and_predicts():
-    cfg = merge_config({"model": "mlp", "training": {"epochs": 25, "batch_size": 16, "lr": 3e-3}})
+    cfg = {"model": "mlp", "training": {"epochs": 25, "batch_size": 16, "lr": 3e-3}}
     model = make(channels=0, dim=11, cfg=cfg)
     ds = dataset(n=64, channels=0, dim=11)
     out = model.train(ds)
@@ -199,10 +200,14 @@ def test_device_handling():
 
 
 def test_config_validation():
-    with pytest.raises(ValueError, match="unknown surrogate config key"):
-        merge_config({"training": {"epoch": 3}})
-    with pytest.raises(ValueError):
+    with pytest.raises(ConfigError, match="surrogate.training.epoch"):
+        make(cfg={"training": {"epoch": 3}})
+    with pytest.raises(ConfigError, match="surrogate.training.optimizer"):
         make(cfg={"training": {"optimizer": "sgd"}})
+    with pytest.raises(ConfigError, match="surrogate.training.batch_size"):
+        make(cfg={"training": {"batch_size": 1}})
+    with pytest.raises(ConfigError, match="surrogate.model"):
+        make(cfg={"model": "gp"})
     adam = make(cfg={"training": {"optimizer": "adam"}})
     assert isinstance(adam.pred_opt, torch.optim.Adam)
     assert isinstance(make().pred_opt, torch.optim.AdamW)

@@ -5,12 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
-from surrogate_helpers import randomize_batchnorm
+from surrogate_helpers import mlp_net, occ_net, pred_net, randomize_batchnorm
 
 from sasgen.surrogates.model import bf16_conv_supported
 from sasgen.surrogates.networks import (
     FastSurrogateNet,
-    MLPNet,
     OccupancyNet,
     PredictNet,
     fold_conv_phase,
@@ -23,21 +22,21 @@ from sasgen.surrogates.networks import (
 @pytest.mark.parametrize("dim", [9, 11])
 @pytest.mark.parametrize("batch", [1, 5])
 def test_shapes(channels, dim, batch):
-    occ = OccupancyNet(solution_dim=dim, channels=channels).eval()
-    pred = PredictNet(solution_dim=dim, channels=channels, fusion="auto").eval()
+    occ = occ_net(solution_dim=dim, channels=channels).eval()
+    pred = pred_net(solution_dim=dim, channels=channels, fusion="auto").eval()
     x = torch.randn(batch, dim)
     with torch.no_grad():
         g = occ(x)
         y = pred(x, g)
     assert g.shape == (batch, channels, 32, 32)
     assert y.shape == (batch, 3)
-    mlp = MLPNet(solution_dim=dim).eval()
+    mlp = mlp_net(solution_dim=dim).eval()
     assert mlp(x).shape == (batch, 3)
 
 
 @pytest.mark.parametrize("channels", [1, 2])
 def test_log_softmax_normalized_per_channel(channels):
-    occ = OccupancyNet(solution_dim=9, channels=channels).eval()
+    occ = occ_net(solution_dim=9, channels=channels).eval()
     with torch.no_grad():
         g = occ(torch.randn(4, 9))
     sums = g.exp().sum(dim=(2, 3))
@@ -46,7 +45,7 @@ def test_log_softmax_normalized_per_channel(channels):
 
 
 def test_paper_layer_sizes():
-    occ = OccupancyNet(solution_dim=9, channels=2)
+    occ = occ_net(solution_dim=9, channels=2)
     convts = [m for m in occ.layers if isinstance(m, torch.nn.ConvTranspose2d)]
     assert [
         (m.in_channels, m.out_channels, m.kernel_size, m.stride, m.padding) for m in convts
@@ -56,8 +55,8 @@ def test_paper_layer_sizes():
         (16, 8, (4, 4), (2, 2), (1, 1)),
         (8, 2, (4, 4), (2, 2), (1, 1)),
     ]
-    late = PredictNet(solution_dim=9, channels=2, fusion="auto")
-    early = PredictNet(solution_dim=9, channels=1, fusion="auto")
+    late = pred_net(solution_dim=9, channels=2, fusion="auto")
+    early = pred_net(solution_dim=9, channels=1, fusion="auto")
     assert late.fusion == "late" and early.fusion == "early"
     widths = lambda seq: [m.out_features for m in seq if isinstance(m, torch.nn.Linear)]  # noqa: E731
     assert widths(late.solution_layers) == [128, 256, 128] and widths(late.fused_layers) == []
@@ -73,11 +72,15 @@ def test_paper_layer_sizes():
 
 def test_config_sizes_are_used():
     pred = PredictNet.from_config(
-        {"fusion": "late", "conv_channels": [4, 8, 8, 16], "late": {"solution_hidden": [32]}},
+        {"fusion": "late", "conv_channels": [4, 8, 8, 16], "leaky_slope": 0.1,
+         "late": {"solution_hidden": [32], "fused_hidden": []}},
         solution_dim=9,
         channels=1,
     )
     assert pred.conv_features == 16 and pred.head.in_features == 32 + 16
+    assert pred.conv_layers[2].negative_slope == 0.1
+    with pytest.raises(KeyError):  # no defaults in the code: the sizes come from the config
+        PredictNet.from_config({"fusion": "late"}, solution_dim=9, channels=1)
     occ = OccupancyNet.from_config({"hidden": [8, 8, 4]}, solution_dim=11, channels=2)
     assert occ(torch.randn(3, 11)).shape == (3, 2, 32, 32)
 
@@ -111,8 +114,8 @@ def test_subpixel_and_phase_folding_exact():
 @pytest.mark.parametrize("channels_last", [False, True])
 def test_fast_net_equals_eager(channels, dim, fusion, channels_last):
     torch.manual_seed(1)
-    occ = OccupancyNet(solution_dim=dim, channels=channels)
-    pred = PredictNet(solution_dim=dim, channels=channels, fusion=fusion)
+    occ = occ_net(solution_dim=dim, channels=channels)
+    pred = pred_net(solution_dim=dim, channels=channels, fusion=fusion)
     randomize_batchnorm(occ, pred)
     occ.eval()
     pred.eval()
@@ -130,8 +133,8 @@ def test_fast_net_equals_eager(channels, dim, fusion, channels_last):
 
 def test_fast_net_float64_and_mlp():
     torch.manual_seed(2)
-    occ = OccupancyNet(solution_dim=9, channels=2)
-    pred = PredictNet(solution_dim=9, channels=2, fusion="auto")
+    occ = occ_net(solution_dim=9, channels=2)
+    pred = pred_net(solution_dim=9, channels=2, fusion="auto")
     randomize_batchnorm(occ, pred)
     occ.eval().double()
     pred.eval().double()
@@ -139,7 +142,7 @@ def test_fast_net_float64_and_mlp():
     x = torch.randn(7, 9, dtype=torch.float64)
     with torch.no_grad():
         assert torch.allclose(fast(x), pred(x, occ(x)), atol=1e-10)
-    mlp = MLPNet(solution_dim=11)
+    mlp = mlp_net(solution_dim=11)
     randomize_batchnorm(mlp)
     mlp.eval()
     fast_mlp = FastSurrogateNet.from_eager(occ=None, pred=mlp)
@@ -151,8 +154,8 @@ def test_fast_net_float64_and_mlp():
 @pytest.mark.skipif(not bf16_conv_supported("cpu"),
                     reason="this CPU has no bfloat16 convolutions (oneDNN needs AMX / AVX512-BF16)")
 def test_fast_net_bfloat16_runs():
-    occ = OccupancyNet(solution_dim=9, channels=2).eval()
-    pred = PredictNet(solution_dim=9, channels=2, fusion="auto").eval()
+    occ = occ_net(solution_dim=9, channels=2).eval()
+    pred = pred_net(solution_dim=9, channels=2, fusion="auto").eval()
     fast = FastSurrogateNet.from_eager(
         occ=occ, pred=pred, conv_dtype=torch.bfloat16, channels_last=True
     )
@@ -166,8 +169,8 @@ def test_fast_net_bfloat16_runs():
 
 
 def test_grid_log_sum_exp_fast_path_and_underflow_fallback():
-    occ = OccupancyNet(solution_dim=9, channels=2).eval()
-    pred = PredictNet(solution_dim=9, channels=2, fusion="auto").eval()
+    occ = occ_net(solution_dim=9, channels=2).eval()
+    pred = pred_net(solution_dim=9, channels=2, fusion="auto").eval()
     fast = FastSurrogateNet.from_eager(occ=occ, pred=pred, channels_last=True)
     z = torch.randn(3, 8, 16, 16).contiguous(memory_format=torch.channels_last)
     exact = torch.logsumexp(z.contiguous().view(3, 2, -1), dim=2)

@@ -27,7 +27,14 @@ from typing import Any
 
 import numpy as np
 
-from sasgen.config import CollabConfig, CollabMeasures, CollabObjective, UserCommand
+from sasgen.config import (
+    CollabConfig,
+    CollabMeasures,
+    CollabObjective,
+    CollisionSchedule,
+    HumanPenalty,
+    UserCommand,
+)
 from sasgen.domains import assistance as A
 from sasgen.domains.base import Domain, ScenarioError, ScenarioResult
 from sasgen.domains.collab import scenario as S
@@ -106,12 +113,9 @@ class CollabDomain(Domain):
         self.human_vel_coeff = float(ccfg.human_vel_coeff)
         self.softmax_temperature = float(ccfg.softmax_temperature)
         self.self_collision = bool(ccfg.self_collision)
-        if ccfg.collision_schedule not in ("bounded", "every_tick"):
-            raise ValueError(f"collab.collision_schedule: unknown {ccfg.collision_schedule!r}")
-        self.collision_schedule = str(ccfg.collision_schedule)
-        if ccfg.human_penalty not in ("reference", "single"):
-            raise ValueError(f"collab.human_penalty: unknown {ccfg.human_penalty!r}")
-        self.human_penalty_reference = ccfg.human_penalty == "reference"
+        # Checked when the config is composed; a plain-dict config (a worker's) converts here.
+        self.collision_schedule = CollisionSchedule(ccfg.collision_schedule).value
+        self.human_penalty_reference = HumanPenalty(ccfg.human_penalty) is HumanPenalty.reference
         self.user_command = UserCommand(ccfg.user_command)
         self.regions = collab_regions()
         self.repairer = MIQPRepair(
