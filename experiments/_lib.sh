@@ -7,8 +7,6 @@
 #   REPORT_DIR=reports           where the reports go (reports/<experiment>)
 #   SWEEP_ROOT=multirun          Hydra sweep folders (SWEEP_ROOT/<experiment>/<time>)
 #   PYTHON=python
-#   SKIP_MISSING_SURROGATES      1: skip the DSAS/SAS sweeps with a warning when
-#                                sasgen.surrogates is not importable (default: 1 with SMOKE=1)
 set -euo pipefail
 
 URI=${URI:-sqlite:///mlflow.db}
@@ -19,7 +17,6 @@ LAUNCHER=${LAUNCHER:-}
 REPORT_DIR=${REPORT_DIR:-reports}
 SWEEP_ROOT=${SWEEP_ROOT:-multirun}
 PYTHON=${PYTHON:-python}
-SKIP_MISSING_SURROGATES=${SKIP_MISSING_SURROGATES:-$SMOKE}
 
 # exp_name <paper experiment name>: the MLflow experiment (suffix -smoke in smoke mode).
 exp_name() {
@@ -43,25 +40,6 @@ sweep() {
   fi
   echo "+ $PYTHON -m sasgen ${args[*]} $*"
   "$PYTHON" -m sasgen "${args[@]}" "$@"
-}
-
-have_surrogates() {
-  "$PYTHON" -c "from sasgen.surrogates import SurrogateModel, SurrogateDataset" 2>/dev/null
-}
-
-# use_surrogates <config>: succeeds when the DSAS/SAS sweep <config> can run; otherwise warns
-# and fails (SKIP_MISSING_SURROGATES=1) or stops the script. Call it as an `if` condition and run
-# the sweep inside the branch, so that a failing sweep still stops the script (set -e).
-use_surrogates() {
-  if have_surrogates; then
-    return 0
-  fi
-  if [[ $SKIP_MISSING_SURROGATES == 1 ]]; then
-    echo "WARNING: sasgen.surrogates is not importable; skipping sweep $1" >&2
-    return 1
-  fi
-  echo "ERROR: sasgen.surrogates is not importable (needed by sweep $1)" >&2
-  exit 1
 }
 
 # report <MLflow experiment> [report args...]: tables, curves, heatmaps, tests.
@@ -103,11 +81,7 @@ PY
 study() {
   local name=$1 baselines=$2 surrogates=$3
   sweep "$baselines" "$name"
-  if use_surrogates "$surrogates"; then
-    sweep "$surrogates" "$name"
-  fi
+  sweep "$surrogates" "$name"
   report "$name"
-  if use_surrogates "$surrogates" 2>/dev/null; then
-    surrogate_report "$name"
-  fi
+  surrogate_report "$name"
 }

@@ -4,8 +4,6 @@
 #   experiments/high_team.sh      SMOKE=1 experiments/high_team.sh
 source "$(dirname "$0")/_lib.sh"
 NAME=$(exp_name paper-high-team)
-if use_surrogates high_team; then
-  sweep high_team "$NAME"
-  report "$NAME"
-  replay_best "$NAME"
-fi
+sweep high_team "$NAME"
+report "$NAME"
+replay_best "$NAME"

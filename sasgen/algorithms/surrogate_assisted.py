@@ -29,6 +29,7 @@ from sasgen.qd.archives import make_scheduler_archive
 from sasgen.qd.downsample import downsample_elites
 from sasgen.qd.emitters import CountingGradientArborescenceEmitter
 from sasgen.qd.fast import single_blas_thread
+from sasgen.surrogates.errors import prediction_errors
 
 __all__ = ["SurrogateAssistedSearch", "surrogate_errors"]
 
@@ -38,7 +39,8 @@ log = logging.getLogger("sasgen")
 def surrogate_errors(
     predicted: np.ndarray, results: list[ScenarioResult], *, domain: Domain, final_archive
 ) -> dict[str, float]:
-    """Surrogate accuracy on freshly evaluated scenarios (`search.md` §9, paper Table 1).
+    """Surrogate accuracy on freshly evaluated scenarios (paper Table 1): the `surrogate/...` metrics
+    of one outer iteration, computed by :func:`~sasgen.surrogates.errors.prediction_errors`.
 
     Args:
         predicted: Raw model outputs ``(n, 3)`` = [objective/N, m1, m2] for the scenarios.
@@ -55,19 +57,13 @@ def surrogate_errors(
     ok = [i for i, r in enumerate(results) if r.ok]
     if not ok:
         return {}
-    pred = np.asarray(predicted, dtype=np.float64)[ok]
-    true_obj = np.array([results[i].search_objective for i in ok])
-    true_meas = np.stack([results[i].measures for i in ok])
-    m = {"surrogate/mae_objective": float(np.mean(np.abs(pred[:, 0] * domain.objective_norm - true_obj)))}
-    for j, name in enumerate(domain.measure_names):
-        m[f"surrogate/mae_{name}"] = float(np.mean(np.abs(pred[:, 1 + j] - true_meas[:, j])))
-    finite = np.all(np.isfinite(pred[:, 1:]), axis=1)
-    if finite.any():
-        p_idx = np.asarray(final_archive.int_to_grid_index(final_archive.index_of(pred[finite, 1:])))
-        t_idx = np.asarray(final_archive.int_to_grid_index(final_archive.index_of(true_meas[finite])))
-        m["surrogate/cell_hit"] = float(np.mean(np.all(p_idx == t_idx, axis=1)))
-        m["surrogate/cell_manhattan"] = float(np.mean(np.abs(p_idx - t_idx).sum(axis=1)))
-    return m
+    norm = domain.objective_norm
+    true = np.array([[results[i].search_objective / norm, *results[i].measures] for i in ok])
+    err = prediction_errors(np.asarray(predicted, dtype=np.float64)[ok], true,
+                            objective_norm=norm, archive=final_archive,
+                            measure_names=domain.measure_names)
+    return {f"surrogate/{k}": v for k, v in err.items()
+            if k not in ("n", "n_finite") and not (k.startswith("cell_") and math.isnan(v))}
 
 
 class _EmptyArchiveRestart(Exception):
@@ -124,7 +120,7 @@ class SurrogateAssistedSearch(SearchAlgorithm):
         if self.itr == 1 or len(self.dataset) == 0:
             solutions = self.domain.sample_uniform(self.rng, min(int(self.algo_cfg.initial_sols), self.remaining))
             results = self.evaluate(evaluator, solutions)
-            self._add_to_dataset(solutions, results)
+            self.dataset.add_results(self.domain, solutions, results)
             metrics.update(self.batch_metrics(results))
             return metrics
 
@@ -151,25 +147,13 @@ class SurrogateAssistedSearch(SearchAlgorithm):
         results = self.evaluate(evaluator, solutions)
         metrics.update(surrogate_errors(predicted, results, domain=self.domain,
                                         final_archive=self.final_archive))
-        self._add_to_dataset(solutions, results)
+        self.dataset.add_results(self.domain, solutions, results)
         metrics.update(self.batch_metrics(results))
         metrics.update({f"surrogate/total_{k}": float(v) for k, v in self.totals.items()})
         return metrics
 
     def _all_elites(self) -> dict[str, np.ndarray]:
         return self.surrogate_archive.data(["solution", "objective", "measures"])
-
-    def _add_to_dataset(self, solutions: np.ndarray, results: list[ScenarioResult]) -> None:
-        ok = [i for i, r in enumerate(results) if r.ok]
-        if not ok:
-            return
-        raw = np.asarray(solutions, dtype=np.float64)[ok]
-        targets = np.array(
-            [[results[i].search_objective / self.domain.objective_norm, *results[i].measures]
-             for i in ok]
-        )
-        occupancy = np.stack([results[i].occupancy for i in ok])
-        self.dataset.add(self.domain.surrogate_input(np.array(raw, copy=True)), occupancy, targets)
 
     def _train(self) -> dict[str, float]:
         from sasgen.surrogates import SurrogateError

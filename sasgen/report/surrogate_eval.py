@@ -6,33 +6,31 @@ surrogate of run B. Errors: MAE of the objective in the objective's own units (�
 measure, the fraction of predictions whose final-archive cell (2-D ``index_of``) equals the
 true one, and the mean Manhattan distance between the predicted and true cells.
 
-The loaders adapt to :mod:`sasgen.surrogates` (``SurrogateModel.load`` + ``predict``,
-``SurrogateDataset.load``); they are injectable so the arithmetic is testable on its own.
+The loaders read a run's files with :mod:`sasgen.surrogates` (``SurrogateModel`` +
+``load_state_dict``, ``SurrogateDataset.load``); they are injectable so the arithmetic is
+testable on its own. The errors are :func:`sasgen.surrogates.errors.prediction_errors`, the
+same computation as the runs' ``surrogate/...`` metrics.
 """
 
 from __future__ import annotations
 
 import os
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from typing import Any, Protocol
 
 import numpy as np
+
+from sasgen.surrogates.errors import prediction_errors
 
 __all__ = [
     "DatasetLoader",
     "ModelLoader",
     "Predictor",
-    "dataset_arrays",
     "load_dataset",
     "load_surrogate",
     "predict_batched",
     "prediction_errors",
 ]
-
-#: Candidate names of the input / target arrays of a saved dataset (attribute or npz key).
-_INPUT_KEYS = ("inputs", "solutions", "x", "input", "X")
-_TARGET_KEYS = ("targets", "outputs", "y", "output", "Y")
-
 
 class Predictor(Protocol):
     """Anything with ``predict(inputs (n, d)) -> (n, 3)`` = ``[objective / N, m1, m2]``."""
@@ -74,55 +72,12 @@ def load_model_file(path: str | os.PathLike) -> dict:
     return torch.load(os.fspath(path), map_location="cpu", weights_only=True)
 
 
-def _pick(source: Any, keys: Sequence[str]) -> np.ndarray | None:
-    for key in keys:
-        value = source.get(key) if isinstance(source, dict) else getattr(source, key, None)
-        if value is not None and not callable(value):
-            return np.asarray(value, dtype=np.float64)
-    return None
-
-
-def dataset_arrays(dataset: Any) -> tuple[np.ndarray, np.ndarray]:
-    """``(inputs (n, d), targets (n, 3))`` of a ``SurrogateDataset`` or an npz mapping.
-
-    Tries an ``arrays()`` method first, then attributes / keys named like
-    ``inputs``/``solutions`` and ``targets``/``outputs``.
-
-    Raises:
-        KeyError: When neither can be found.
-    """
-    arrays = getattr(dataset, "arrays", None)
-    if callable(arrays):
-        got = arrays()
-        if isinstance(got, dict):
-            dataset = got
-        elif isinstance(got, (tuple, list)) and len(got) >= 2:
-            return np.asarray(got[0], dtype=np.float64), np.asarray(got[-1], dtype=np.float64)
-    inputs, targets = _pick(dataset, _INPUT_KEYS), _pick(dataset, _TARGET_KEYS)
-    if inputs is None or targets is None:
-        names = list(dataset.keys()) if isinstance(dataset, dict) else \
-            [n for n in dir(dataset) if not n.startswith("_")]
-        raise KeyError(f"cannot find inputs/targets in the surrogate dataset (has {names})")
-    return inputs, targets
-
-
 def load_dataset(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray]:
-    """Loads a run's surrogate dataset (``surrogate/dataset.npz``) as ``(inputs, targets)``.
+    """Loads a run's surrogate dataset (``surrogate/dataset.npz``) as ``(inputs, targets)``."""
+    from sasgen.surrogates import SurrogateDataset
 
-    Uses ``SurrogateDataset.load`` when :mod:`sasgen.surrogates` provides it, otherwise reads
-    the npz file directly.
-    """
-    try:
-        from sasgen.surrogates import SurrogateDataset
-    except ImportError:
-        try:
-            from sasgen.surrogates.dataset import SurrogateDataset
-        except ImportError:
-            SurrogateDataset = None  # noqa: N806
-    if SurrogateDataset is not None and hasattr(SurrogateDataset, "load"):
-        return dataset_arrays(SurrogateDataset.load(os.fspath(path)))
-    with np.load(os.fspath(path), allow_pickle=False) as z:
-        return dataset_arrays({k: z[k] for k in z.files})
+    ds = SurrogateDataset.load(os.fspath(path))
+    return np.asarray(ds.inputs, dtype=np.float64), np.asarray(ds.targets, dtype=np.float64)
 
 
 def predict_batched(model: Predictor, inputs: np.ndarray, batch_size: int = 1000) -> np.ndarray:
@@ -130,48 +85,5 @@ def predict_batched(model: Predictor, inputs: np.ndarray, batch_size: int = 1000
     out = []
     for i in range(0, len(inputs), max(int(batch_size), 1)):
         pred = model.predict(np.array(inputs[i : i + batch_size], copy=True))
-        if hasattr(pred, "detach"):
-            pred = pred.detach().cpu().numpy()
         out.append(np.asarray(pred, dtype=np.float64).reshape(len(inputs[i : i + batch_size]), -1))
     return np.concatenate(out) if out else np.empty((0, 3))
-
-
-def prediction_errors(
-    predicted: np.ndarray,
-    targets: np.ndarray,
-    *,
-    objective_norm: float,
-    archive: Any,
-    measure_names: Sequence[str],
-) -> dict[str, float]:
-    """Errors of predictions against targets, both ``[objective / N, m1, m2]`` rows.
-
-    Args:
-        predicted: ``(n, 3)`` model outputs.
-        targets: ``(n, 3)`` true values.
-        objective_norm: N (objective MAE is reported as ``N · mean|Δ|``).
-        archive: The final archive (pyribs ``GridArchive``) whose cells are compared.
-        measure_names: Names of the two measures (keys ``mae_<name>``).
-
-    Returns:
-        ``mae_objective``, ``mae_<measure>`` per measure, ``cell_hit``, ``cell_manhattan``,
-        ``n`` (test points) and ``n_finite`` (points with finite predicted measures).
-    """
-    pred = np.asarray(predicted, dtype=np.float64)
-    true = np.asarray(targets, dtype=np.float64)
-    if pred.shape != true.shape:
-        raise ValueError(f"predictions {pred.shape} and targets {true.shape} differ in shape")
-    out = {"n": float(len(true)),
-           "mae_objective": float(np.mean(np.abs(pred[:, 0] - true[:, 0])) * objective_norm)}
-    for j, name in enumerate(measure_names):
-        out[f"mae_{name}"] = float(np.mean(np.abs(pred[:, 1 + j] - true[:, 1 + j])))
-    finite = np.all(np.isfinite(pred[:, 1:]), axis=1) & np.all(np.isfinite(true[:, 1:]), axis=1)
-    out["n_finite"] = float(finite.sum())
-    if finite.any():
-        p_idx = np.asarray(archive.int_to_grid_index(archive.index_of(pred[finite, 1:])))
-        t_idx = np.asarray(archive.int_to_grid_index(archive.index_of(true[finite, 1:])))
-        out["cell_hit"] = float(np.mean(np.all(p_idx == t_idx, axis=1)))
-        out["cell_manhattan"] = float(np.mean(np.abs(p_idx - t_idx).sum(axis=1)))
-    else:
-        out["cell_hit"] = out["cell_manhattan"] = float("nan")
-    return out

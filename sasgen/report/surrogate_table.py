@@ -216,20 +216,10 @@ def build_surrogate_table(
     return SurrogateTableOutcome(out=out, files=files, run_id=run_id, pairs=pairs, table=table)
 
 
-def _build_or_explain(cfg: DictConfig) -> SurrogateTableOutcome:
-    try:
-        return build_surrogate_table(cfg)
-    except ImportError as exc:
-        raise LookupError(
-            f"the surrogate package is not usable ({exc}); sasgen.surrogates must provide "
-            "SurrogateModel.load and SurrogateDataset.load"
-        ) from exc
-
-
 def main(argv: list[str] | None = None) -> int:
     """Command-line entry point (see the module docstring)."""
     ran = run_command(argv, schema=SurrogateTableConfig, section="surrogate_table", doc=__doc__,
-                      command="python -m sasgen.report.surrogate_table", build=_build_or_explain)
+                      command="python -m sasgen.report.surrogate_table", build=build_surrogate_table)
     if isinstance(ran, int):
         return ran
     cfg, outcome = ran

@@ -21,14 +21,8 @@ def store(tmp_path_factory, mlflow_uri) -> Store:
             runs[(algo, "teleop", seed)] = tiny_run(
                 uri, REPORT_EXPERIMENT, root / f"{algo}_s{seed}",
                 extra + ["domain=teleop", f"seed={seed}", "budget=40"])
-    collab = None
-    try:
-        import sasgen.domains.collab  # noqa: F401
-    except ImportError:
-        pass
-    else:
-        ensure_experiment(uri, "replay-collab", root / "artifacts-collab")
-        collab = tiny_run(uri, "replay-collab", root / "collab",
-                          ["algo=random", "algo.batch_size=6", "domain=collab1", "seed=3",
-                           "budget=6"])
+    ensure_experiment(uri, "replay-collab", root / "artifacts-collab")
+    collab = tiny_run(uri, "replay-collab", root / "collab",
+                      ["algo=random", "algo.batch_size=6", "domain=collab1", "seed=3",
+                       "budget=6"])
     return Store(root=root, uri=uri, runs=runs, collab_run=collab)

@@ -40,14 +40,13 @@ class Store:
         root: Temporary folder (store, artifacts, run directories).
         uri: Tracking URI.
         runs: ``(algo, domain, seed) -> run id`` of the report experiment.
-        collab_run: Run id of a tiny random run on collab1 (experiment ``replay-collab``), or
-            None when the collaboration domain cannot run here.
+        collab_run: Run id of a tiny random run on collab1 (experiment ``replay-collab``).
     """
 
     root: Path
     uri: str
     runs: dict[tuple[str, str, int], str]
-    collab_run: str | None
+    collab_run: str
 
     def client(self):
         from mlflow.tracking import MlflowClient

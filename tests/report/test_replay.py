@@ -122,8 +122,6 @@ def test_gif_without_joint_record_falls_back_to_an_ee_marker(tmp_path):
 
 
 def test_collab_elite_replays_exactly(store, tmp_path):
-    if store.collab_run is None:
-        pytest.skip("collaboration domain not available")
     outcome = replay(_cfg(store, store.collab_run, tmp_path / "collab", "best"))
     assert outcome.check.ok, outcome.check.reason
     assert outcome.check.exact, outcome.check

@@ -13,7 +13,7 @@ from report_support import compose_config, ensure_experiment
 
 from sasgen.report.config import SurrogateTableConfig, parse_args
 from sasgen.report.runs import REPORT_TAG, client_for
-from sasgen.report.surrogate_eval import dataset_arrays, predict_batched, prediction_errors
+from sasgen.report.surrogate_eval import load_dataset, predict_batched, prediction_errors
 from sasgen.report.surrogate_table import build_surrogate_table
 
 #: Teleop final archive: 25 x 100 cells over [0, 0.32] x [0, 0.112].
@@ -56,30 +56,16 @@ def test_prediction_errors_by_hand():
     assert err["n"] == 3 and err["n_finite"] == 3
 
 
-def test_dataset_arrays_and_batched_prediction():
-    x, y = np.ones((5, 9)), np.zeros((5, 3))
-
-    class Attr:
-        inputs, targets = x, y
-
-    class Method:
-        def arrays(self):
-            return x, y
-
-    for source in (Attr(), Method(), {"solutions": x, "outputs": y}):
-        got = dataset_arrays(source)
-        assert got[0].shape == (5, 9) and got[1].shape == (5, 3)
-    with pytest.raises(KeyError, match="inputs"):
-        dataset_arrays({"a": x})
+def test_batched_prediction():
+    x = np.ones((5, 9))
     pred = predict_batched(ConstantModel([1.0, 2.0, 3.0]), x, batch_size=2)
     assert pred.shape == (5, 3) and (pred[:, 2] == 3.0).all()
 
 
 def test_load_dataset_reads_a_saved_surrogate_dataset(tmp_path):
-    dataset_mod = pytest.importorskip("sasgen.surrogates.dataset")
-    from sasgen.report.surrogate_eval import load_dataset
+    from sasgen.surrogates import SurrogateDataset
 
-    ds = dataset_mod.SurrogateDataset(solution_dim=9, occupancy_channels=1)
+    ds = SurrogateDataset(solution_dim=9, occupancy_channels=1)
     targets = np.array([[0.5, 0.1, 0.02], [0.7, 0.2, 0.05]])
     ds.add(np.ones((2, 9)), np.full((2, 1, 32, 32), 1 / 1024), targets)
     ds.save(tmp_path / "dataset.npz")
@@ -132,7 +118,7 @@ def _load_model(path, device):
 
 def _load_data(path):
     with np.load(path) as z:
-        return dataset_arrays({k: z[k] for k in z.files})
+        return z["inputs"], z["targets"]
 
 
 def test_cross_run_table_by_hand(tmp_path, mlflow_uri):
@@ -186,7 +172,6 @@ def test_no_surrogate_runs_is_an_error(store, capsys):
 @pytest.mark.slow
 def test_real_sas_surrogates_cross_evaluate(tmp_path, mlflow_uri):
     """Two tiny SAS runs on teleop, then the table with the real SurrogateModel / Dataset."""
-    pytest.importorskip("sasgen.surrogates.model")
     from report_support import tiny_run
 
     ensure_experiment(mlflow_uri, "sas-real", tmp_path / "art")
