@@ -110,7 +110,7 @@ def _write_artifacts(algo: SearchAlgorithm, cfg: DictConfig, output_dir: Path) -
     path = adir / "final_archive.parquet"
     df.to_parquet(path)
     out.append((path, "archive"))
-    search = getattr(algo, "search_archive", None)
+    search = algo.search_archive
     if search is not None:
         path = adir / "search_archive.parquet"
         search.data(return_type="pandas").to_parquet(path)
@@ -140,9 +140,7 @@ def _write_artifacts(algo: SearchAlgorithm, cfg: DictConfig, output_dir: Path) -
     if hydra_dir.is_dir():
         out.append((hydra_dir, "config/hydra"))
     out.append((output_dir / "metrics.jsonl", "metrics"))
-    extra = getattr(algo, "write_artifacts", None)
-    if extra is not None:
-        out.extend(extra(output_dir))
+    out.extend(algo.write_artifacts(output_dir))
     return out
 
 

@@ -12,6 +12,7 @@ import abc
 import dataclasses
 import math
 import time
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -51,6 +52,11 @@ class SearchAlgorithm(abc.ABC):
         seed: Master seed; every random draw of the run flows from it.
     """
 
+    #: The soft archive the search fills with the regularized objective, written at the end of a
+    #: run as ``archive/search_archive.parquet``; ``None`` for an algorithm without one in the
+    #: real loop (SAS / DSAS keep theirs per outer iteration, on surrogate predictions).
+    search_archive: Any = None
+
     def __init__(self, *, domain: Domain, algo_cfg: Any, budget: int, seed: int) -> None:
         self.domain = domain
         self.algo_cfg = algo_cfg
@@ -69,6 +75,14 @@ class SearchAlgorithm(abc.ABC):
         self.failures: list[FailureRecord] = []
         self.failure_counts: dict[str, int] = {}
         self.elapsed_s = 0.0
+
+    def write_artifacts(self, output_dir: Path) -> list[tuple[Path, str]]:
+        """Writes the algorithm's own end-of-run artifacts under ``output_dir``.
+
+        Returns:
+            ``(path, artifact_dir)`` pairs for the tracker; none by default.
+        """
+        return []
 
     # ------------------------------------------------------------------ pickling
 

@@ -28,7 +28,8 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from sasgen.surrogates.networks import _SUBPIXEL_TAP, GRID_SIZE, OccupancyNet, PredictNet
+from sasgen.surrogates.fast_infer import _SUBPIXEL_TAP
+from sasgen.surrogates.networks import GRID_SIZE, OccupancyNet, PredictNet
 
 __all__ = ["occupancy_forward", "predict_forward"]
 

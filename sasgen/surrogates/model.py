@@ -3,7 +3,7 @@
 :class:`SurrogateModel` owns the networks (:mod:`sasgen.surrogates.networks`), one optimizer per
 network (created once; warm start across outer iterations, `search.md` §6.3), the seeded torch
 generator that shuffles the training batches, and a BatchNorm-folded inference copy
-(:class:`~sasgen.surrogates.networks.FastSurrogateNet`) that is rebuilt after every training round.
+(:class:`~sasgen.surrogates.fast_infer.FastSurrogateNet`) that is rebuilt after every training round.
 
 Training (`search.md` §6.3, App. B): the occupancy net for ``occ_epochs`` epochs with
 ``KLDivLoss(reduction="batchmean")`` against each scenario's true grids; then, with the occupancy
@@ -28,14 +28,9 @@ from torch import nn
 
 from sasgen.config import surrogate_settings
 from sasgen.surrogates.dataset import SurrogateDataset
+from sasgen.surrogates.fast_infer import FastSurrogateNet
 from sasgen.surrogates.fast_train import occupancy_forward, predict_forward
-from sasgen.surrogates.networks import (
-    NUM_OUTPUTS,
-    FastSurrogateNet,
-    MLPNet,
-    OccupancyNet,
-    PredictNet,
-)
+from sasgen.surrogates.networks import NUM_OUTPUTS, MLPNet, OccupancyNet, PredictNet
 
 __all__ = [
     "SurrogateError",
