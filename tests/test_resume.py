@@ -1,4 +1,9 @@
-"""Checkpoint and resume: a run killed with SIGKILL and resumed ends with the same archive."""
+"""Checkpoint and resume: a run killed after k iterations and resumed ends with the same archives.
+
+The save/load contract of every algorithm (in the style of Stable-Baselines3's save/load tests):
+stop after ``k`` iterations with only the checkpoint left on disk, resume from it, and compare
+with an uninterrupted run; plus a real SIGKILL of a ``python -m sasgen`` process (MAP-Elites).
+"""
 
 from __future__ import annotations
 
@@ -13,8 +18,16 @@ import pandas as pd
 import pytest
 from support import compose_config
 
-from sasgen.checkpoint import CheckpointError, config_fingerprint, load_checkpoint, read_checkpoint
-from sasgen.run import run
+from sasgen.checkpoint import (
+    CheckpointError,
+    config_fingerprint,
+    load_checkpoint,
+    read_checkpoint,
+    save_checkpoint,
+)
+from sasgen.domains import build_domain
+from sasgen.eval import build_evaluator
+from sasgen.run import build_algorithm, run
 
 ROOT = Path(__file__).resolve().parents[1]
 OVERRIDES = ["algo=map_elites", "domain=teleop", "budget=240", "seed=11", "progress=false"]
@@ -30,6 +43,54 @@ def _checkpoint_itr(run_dir: Path) -> int:
         return read_checkpoint(run_dir)["algo"].itr
     except Exception:  # noqa: BLE001 - not written yet / being renamed
         return 0
+
+
+_SURROGATE = ["algo.num_emitters=1", "algo.batch_size=4", "algo.inner_itrs=2",
+              "algo.initial_sols=10", "surrogate.training.epochs=2", "device=cpu"]
+#: Tiny settings per algorithm: 40 evaluations in at least four iterations.
+ALGOS = {
+    "random": ["algo=random", "algo.batch_size=10"],
+    "map_elites": ["algo=map_elites", "domain.map_elites.batch_size=10"],
+    "cma_mae": ["algo=cma_mae", "algo.num_emitters=2", "algo.batch_size=5"],
+    "sas": ["algo=sas", *_SURROGATE],
+    "dsas": ["algo=dsas", *_SURROGATE],
+}
+KILL_AT = 2
+
+
+@pytest.mark.parametrize("name", [
+    "random", "map_elites", "cma_mae",
+    pytest.param("sas", marks=pytest.mark.slow),  # many short outer iterations; dsas stays fast
+    "dsas",
+])
+def test_resume_after_k_iterations_matches_uninterrupted(tmp_path, name):
+    overrides = ["domain=teleop", "budget=40", "seed=5", "progress=false",
+                 "tracking.enabled=false", "eval.isolation=none", *ALGOS[name]]
+    reference = run(compose_config(overrides), output_dir=tmp_path / "ref").algorithm
+
+    cfg = compose_config(overrides)
+    algo = build_algorithm(cfg, build_domain(cfg.domain))
+    with build_evaluator(cfg.eval, cfg.domain) as evaluator:
+        for _ in range(KILL_AT):
+            algo.iterate(evaluator)
+    run_dir = tmp_path / "killed"
+    run_dir.mkdir()
+    save_checkpoint(run_dir, {"algo": algo, "run_id": None, "fingerprint": config_fingerprint(cfg)})
+    del algo  # the process ends here: only the checkpoint on disk goes on
+
+    resumed = run(compose_config(overrides + [f"resume={run_dir}"]),
+                  output_dir=tmp_path / "unused").algorithm
+    assert reference.itr > KILL_AT, "the run must go on after the kill for the test to mean much"
+    assert (resumed.itr, resumed.evals) == (reference.itr, reference.evals)
+    assert reference.evals == 40
+    pd.testing.assert_frame_equal(_archive_frame(resumed.final_archive),
+                                  _archive_frame(reference.final_archive))
+    if reference.search_archive is not None:
+        pd.testing.assert_frame_equal(_archive_frame(resumed.search_archive),
+                                      _archive_frame(reference.search_archive))
+    written = pd.read_parquet(run_dir / "archive" / "final_archive.parquet")
+    pd.testing.assert_frame_equal(written.sort_values("index").reset_index(drop=True),
+                                  _archive_frame(reference.final_archive), check_dtype=False)
 
 
 def test_sigkill_then_resume_matches_uninterrupted(tmp_path, mlflow_uri):

@@ -155,11 +155,6 @@ class RegionSet:
         """Squared distance (..., R) of each point to each region."""
         return np.stack([r.sq_distance(points) for r in self.rects], axis=-1)
 
-    def min_sq_distance(self, points: np.ndarray) -> np.ndarray:
-        """Squared distance (...,) of each point to the nearest region (0 inside one)."""
-        return self.sq_distance(points).min(axis=-1)
-
-
 def collab_regions(*, eps: float = REGION_EPS) -> RegionSet:
     """The two collaboration goal regions of `domains.md` §2.1, half sizes shrunk by ``eps``.
 

@@ -283,16 +283,6 @@ class SurrogateModel:
         wrapper = _EagerWrapper(self.occ_net, self.pred_net)
         return self._predict_chunks(lambda xt: self._destandardize(wrapper(xt.float())), solutions)
 
-    def predict_occupancy(self, solutions: np.ndarray) -> np.ndarray:
-        """Predicted occupancy PROBABILITIES ``(B, C, 32, 32)`` (eager nets, eval mode)."""
-        if self.occ_net is None:
-            raise SurrogateError("the mlp surrogate has no occupancy stage")
-        self.occ_net.eval()
-        x = np.asarray(solutions, dtype=np.float32).reshape(-1, self.solution_dim)
-        with torch.inference_mode():
-            out = self.occ_net(torch.as_tensor(x, device=self.device)).exp()
-        return out.cpu().numpy()
-
     # -------------------------------------------------------------------------------- training
 
     def _batches(self, n: int) -> Iterator[torch.Tensor]:

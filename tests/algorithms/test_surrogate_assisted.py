@@ -64,41 +64,6 @@ def test_same_seed_same_archive_on_cpu(tmp_path, dtype):
     pd.testing.assert_frame_equal(frame(a), frame(b))
 
 
-def test_surrogate_run_resumes_from_checkpoint(tmp_path):
-    """A checkpoint holds the surrogate, its optimizers and the dataset: resuming a finished
-    iteration reproduces the uninterrupted run."""
-    import shutil
-
-    from sasgen.checkpoint import CHECKPOINT_NAME
-
-    args = ["algo=sas", "domain=teleop", "budget=70", "seed=3"]
-    full, _ = _run(tmp_path, args, "full")
-    # re-run only up to the first outer iteration (budget check), then continue with resume
-    partial_dir = tmp_path / "partial"
-    cfg = compose_config(TINY + args)
-    from sasgen.algorithms.base import SearchAlgorithm
-    from sasgen.checkpoint import config_fingerprint, save_checkpoint
-    from sasgen.domains import build_domain
-    from sasgen.eval import build_evaluator
-    from sasgen.run import build_algorithm
-
-    domain = build_domain(cfg.domain)
-    algo: SearchAlgorithm = build_algorithm(cfg, domain)
-    with build_evaluator(cfg.eval, cfg.domain) as ev:
-        algo.iterate(ev)
-        algo.iterate(ev)
-    partial_dir.mkdir()
-    save_checkpoint(partial_dir, {"algo": algo, "run_id": None,
-                                  "fingerprint": config_fingerprint(cfg)})
-    assert (partial_dir / CHECKPOINT_NAME).exists()
-    resumed = run(compose_config(TINY + args + [f"resume={partial_dir}"]), output_dir=tmp_path / "x")
-    a = pd.DataFrame(full.algorithm.final_archive.data(return_type="pandas"))
-    b = pd.DataFrame(resumed.algorithm.final_archive.data(return_type="pandas"))
-    pd.testing.assert_frame_equal(a.sort_values("index").reset_index(drop=True),
-                                  b.sort_values("index").reset_index(drop=True))
-    shutil.rmtree(partial_dir)
-
-
 def test_nonfinite_predictions_are_counted_never_inserted(tmp_path, monkeypatch):
     """A surrogate that returns NaN for part of a batch: counted, kept out of the archive."""
     from sasgen.surrogates import SurrogateScorer

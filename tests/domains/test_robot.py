@@ -278,9 +278,16 @@ def test_pickle_excludes_client_and_reconnects(arm):
     arm.set_q(Q0)
     p = arm.ee_position()
     clone = pickle.loads(pickle.dumps(arm))
+    # The pickle holds no PyBullet handle: no client, no client id, no body id.
     assert clone._client is None
-    np.testing.assert_allclose(clone.ee_position(), p, atol=1e-12)
-    assert clone._cid != arm._cid or clone._body is not None
+    assert "_cid" not in clone.__dict__ and "_body" not in clone.__dict__
+    np.testing.assert_allclose(clone.ee_position(), p, atol=1e-12)  # reconnects, same pose
+    # ... to a simulation of its own: moving the clone leaves the original where it was.
+    assert clone._client is not arm._client and clone._cid != arm._cid
+    clone.teleport(Q_COLLIDING)
+    assert not np.allclose(clone.ee_position(), p, atol=1e-6)
+    np.testing.assert_allclose(arm.ee_position(), p, atol=1e-12)
+    assert clone.self_collision() and not arm.self_collision()
 
 
 def test_self_collision(arm):

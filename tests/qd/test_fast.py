@@ -50,7 +50,13 @@ def _run(dqd: bool, fast: bool) -> np.ndarray:
 
 
 def test_fast_path_is_bit_identical_and_restores_pyribs():
-    before = _cma_es.CMAEvolutionStrategy.ask
+    cls = _cma_es.CMAEvolutionStrategy
+    before = {m: cls.__dict__[m] for m in ("ask", "tell")}
+    # pyribs wraps both methods (threadpool_limits); the fast path must find and unwrap them,
+    # otherwise the comparison below would compare pyribs with itself.
+    assert all(hasattr(fn, "__wrapped__") for fn in before.values())
+    with single_blas_thread():
+        assert all(cls.__dict__[m] is fn.__wrapped__ for m, fn in before.items())
     for dqd in (False, True):
         np.testing.assert_array_equal(_run(dqd, fast=False), _run(dqd, fast=True))
-    assert _cma_es.CMAEvolutionStrategy.ask is before
+    assert all(cls.__dict__[m] is fn for m, fn in before.items())
