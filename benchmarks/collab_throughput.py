@@ -10,10 +10,12 @@ Pins the process to one CPU core and BLAS to one thread, then
 1. evaluates ``--n`` scenarios (``uniform``: :meth:`CollabDomain.sample_uniform`; ``cma``: the
    CMA-MAE start distribution x0 = 0, σ = 1, every scenario needs a real MIQP repair) and
    prints scenarios per second (wall and CPU), ticks per episode and µs per tick;
-2. re-runs a subset with the domain's built-in timers (``profile_timers``) and prints the
-   split: MIQP repair, MDP value iteration, kinematics (FK, Jacobian, twist → q̇), policy
-   (belief, goal-to-go mapping, twist, state machines, bookkeeping), human (MDP policy,
-   motion), self collision, and the rest;
+2. re-runs a subset with timers and prints the split: MIQP repair and MDP value iteration
+   (the domain's ``profile_timers``), and, inside the episode, kinematics (FK, Jacobian,
+   twist → q̇), policy (belief, goal-to-go mapping, twist, state machines, bookkeeping, the
+   hand's motion), human (MDP policy, arbitration) and self collision, measured by wrapping the
+   episode's steps and the arm's methods from here (:class:`SplitTimer`: exclusive times, so a
+   step's time excludes the kinematics it calls), and the rest;
 3. times ``--repairs`` MIQP repairs of CMA-style random goal sets (the one-time SCIP
    initialisation of the first solve excluded) and prints the median and percentiles.
 """
@@ -28,7 +30,10 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
 import argparse  # noqa: E402
+import contextlib  # noqa: E402
+import functools  # noqa: E402
 import time  # noqa: E402
+from collections.abc import Iterator  # noqa: E402
 
 import numpy as np  # noqa: E402
 from omegaconf import OmegaConf  # noqa: E402
@@ -38,6 +43,9 @@ from support import domain_values  # noqa: E402
 
 from sasgen.config import DomainConfig  # noqa: E402
 from sasgen.domains.collab import CollabDomain  # noqa: E402
+from sasgen.domains.collab import episode as episode_mod  # noqa: E402
+from sasgen.domains.collab.collision import SelfCollisionMonitor  # noqa: E402
+from sasgen.domains.robot.kinematics import MicoArm  # noqa: E402
 from sasgen.repair import MIQPRepair, collab_regions  # noqa: E402
 
 # Paper settings (conf/domain/collab1.yaml, collab2.yaml, collab1_human.yaml).
@@ -68,6 +76,53 @@ def solutions(domain: CollabDomain, sample: str, n: int, rng: np.random.Generato
     if domain.human_search:
         sols[:, 9:] = domain.x0[9:] + 0.3 * rng.normal(size=(n, 2))
     return sols
+
+
+class SplitTimer:
+    """Exclusive wall time of wrapped callables, by part: time spent in a wrapped callee is
+    charged to the callee's part only (a stack of running timers)."""
+
+    #: (owner, attribute, part): the episode's steps and the arm / monitor methods they call.
+    TARGETS = [
+        (episode_mod, "_human_step", "human"),
+        (episode_mod, "_robot_step", "policy"),
+        (episode_mod, "_end_of_tick", "policy"),
+        (episode_mod, "_execute", "policy"),  # replanning bookkeeping (the twist: kinematics)
+        (MicoArm, "ee_pose", "kinematics"),
+        (MicoArm, "execute_twist", "kinematics"),
+        (SelfCollisionMonitor, "check", "self_collision"),
+    ]
+
+    def __init__(self) -> None:
+        self.totals: dict[str, float] = {}
+        self._stack: list[list[float]] = []  # [start, time of timed callees]
+
+    def _wrap(self, fn, part: str):
+        @functools.wraps(fn)
+        def timed(*args, **kwargs):
+            self._stack.append([time.perf_counter(), 0.0])
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                start, inner = self._stack.pop()
+                spent = time.perf_counter() - start
+                self.totals[part] = self.totals.get(part, 0.0) + spent - inner
+                if self._stack:
+                    self._stack[-1][1] += spent
+
+        return timed
+
+    @contextlib.contextmanager
+    def installed(self) -> Iterator[SplitTimer]:
+        """Wraps the targets for the duration of the block, then restores them."""
+        saved = [(owner, name, owner.__dict__[name]) for owner, name, _ in self.TARGETS]
+        try:
+            for (owner, name, part), (_, _, fn) in zip(self.TARGETS, saved):
+                setattr(owner, name, self._wrap(fn, part))
+            yield self
+        finally:
+            for owner, name, fn in saved:
+                setattr(owner, name, fn)
 
 
 def pin_one_core() -> str:
@@ -129,11 +184,12 @@ def main() -> None:
     # 2. Time split.
     domain.profile_timers = {}
     sub = sols[: args.profile_n]
-    wall0 = time.perf_counter()
-    for i, s in enumerate(sub):
-        domain.evaluate(s, seed=i)
-    total = time.perf_counter() - wall0
-    timers, domain.profile_timers = domain.profile_timers, None
+    with SplitTimer().installed() as split:
+        wall0 = time.perf_counter()
+        for i, s in enumerate(sub):
+            domain.evaluate(s, seed=i)
+        total = time.perf_counter() - wall0
+    timers, domain.profile_timers = {**domain.profile_timers, **split.totals}, None
     print(f"\n[2] time split over {len(sub)} scenarios (wall, ms per scenario; timers included)")
     parts = ["repair", "mdp", "kinematics", "policy", "human", "self_collision"]
     labels = {
@@ -141,7 +197,7 @@ def main() -> None:
         "mdp": "MDP value iteration",
         "kinematics": "kinematics (FK, Jacobian, q̇)",
         "policy": "policy + state machines",
-        "human": "human policy + motion",
+        "human": "human policy + arbitration",
         "self_collision": "self collision",
     }
     accounted = 0.0

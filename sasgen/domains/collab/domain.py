@@ -77,8 +77,9 @@ class CollabDomain(Domain):
         objective_kind: ``time`` (T) or ``team_performance`` (``max_time − T``, App. I).
         human_search: 11-D θ with the stochastic human (§4.11).
         reg_coeff: Weight of ``reg_cost`` in the search objective.
-        profile_timers: Set to a dict to accumulate per-part seconds ("repair", "mdp",
-            "kinematics", "policy", "human", "self_collision"); None (default) = off.
+        profile_timers: Set to a dict to accumulate the seconds of the two steps before the
+            episode ("repair", "mdp"); None (default) = off. The episode's own split is
+            measured from outside (``benchmarks/collab_throughput.py`` wraps its steps).
     """
 
     def __init__(self, *, cfg: Any) -> None:
@@ -186,9 +187,6 @@ class CollabDomain(Domain):
         human = CollabHuman(mdp=mdp, goals=goals, vel_coeff=vel_coeff, rng=rng,
                             clip_3d=self.user_command is UserCommand.clip_3d)
         robot = CollabRobot(policy=CollabPolicy(goals=goals))
-        if timers is not None:
-            for key in ("kinematics", "policy", "human", "self_collision"):
-                timers.setdefault(key, 0.0)
         episode = run_episode(
             arm=self.arm,
             human=human,
@@ -196,7 +194,6 @@ class CollabDomain(Domain):
             monitor=self.monitor if self.self_collision else None,
             max_time=self.max_time,
             record=record,
-            timers=timers,
         )
         return self._result(episode, repair.positions, repaired, reg_cost, mdp, info, record)
 

@@ -38,7 +38,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import time as _time
 from typing import Any
 
 import numpy as np
@@ -96,6 +95,144 @@ class EpisodeResult:
     trajectories: dict[str, np.ndarray] | None = None
 
 
+@dataclasses.dataclass
+class _Arbiter:
+    """The arbiter's bookkeeping over one episode (what the steps of a tick share)."""
+
+    init_q: list[float]
+    block: list[bool]
+    inference_on: bool = True
+    human_done: bool = False
+    robot_done: bool = False
+    human_wait: float = 0.0
+    robot_wait: float = 0.0
+    goal_human_pose: tuple[float, float, float] | None = None
+    max_wrong: float = 0.0
+    replans_jl: int = 0
+    replans_sc: int = 0
+    bounded: int = 0
+    path_r: float = 0.0
+    path_h: float = 0.0
+    pose: Any = None  # start-of-tick EE pose; None after the arm moved or teleported
+    prev_ee: tuple[float, ...] | None = None
+    prev_h: tuple[float, ...] | None = None
+    human_xy: list[tuple[float, float]] = dataclasses.field(default_factory=list)
+    robot_xy: list[tuple[float, float]] = dataclasses.field(default_factory=list)
+
+
+def _human_step(st: _Arbiter, human: CollabHuman, p_h: tuple[float, float, float]) -> Any:
+    """Step 3: the human's state machine and the goal arbitration; returns its velocity v."""
+    v, hs = human.tick()
+    g = human.cur_goal
+    if hs is Status.WAITING:
+        if not st.block[g]:
+            st.block[g] = True
+            human.permit()
+            st.goal_human_pose = p_h
+            st.inference_on = False
+        else:
+            st.human_wait += DT
+    elif hs is Status.DONE:
+        st.human_done = True
+        st.block[g] = False
+        human.teleport_to_start()
+    elif hs is Status.RESETTING:
+        st.block[g] = False
+        human.teleport_to_start()
+    elif hs is Status.MOVING:
+        # The only place inference is switched back on: after the human's last permit it
+        # stays off, which is the reference's DEADLOCK → 100 s (module docstring).
+        st.inference_on = True
+    return v
+
+
+def _robot_step(st: _Arbiter, *, arm: MicoArm, human: CollabHuman, robot: CollabRobot, v: Any,
+                p_h: tuple[float, float, float], pose: Any) -> Any:
+    """Steps 4-7: belief update, the robot's state machine and arbitration; returns ξ or None."""
+    policy = robot.policy
+    u = A.user_twist(v)
+    policy.update_belief(p_h if st.inference_on else st.goal_human_pose, u)
+    policy.set_robot_pose(*pose)
+    xi, rs, j = robot.tick(st.inference_on)
+    if rs is Status.WAITING:
+        if not st.block[j]:
+            st.block[j] = True
+            robot.permit()
+        else:
+            st.robot_wait += DT
+    elif rs is Status.DONE:
+        st.robot_done = True
+        st.block[j] = False
+        arm.teleport(st.init_q)
+        st.pose = None
+    elif rs is Status.RESETTING:
+        st.block[j] = False
+        arm.teleport(st.init_q)
+        st.pose = None
+    # 7. Synchrony hack: the human's reset ends only after the robot could not move.
+    if not robot.can_move:
+        human.stop_reset()
+    return xi
+
+
+def _execute(st: _Arbiter, *, arm: MicoArm, robot: CollabRobot,
+             monitor: SelfCollisionMonitor | None, xi: Any) -> None:
+    """Step 8: executes the twist; on the joint-limit flag or a self collision, replans."""
+    solution = arm.execute_twist(xi)
+    st.bounded += solution.bounded
+    st.pose = None
+    flag = solution.joint_limit_reached
+    collided = False
+    if not flag and monitor is not None:
+        collided = monitor.check()
+    if flag or collided:
+        st.replans_jl += flag
+        st.replans_sc += collided
+        st.init_q[0] = flip_init(st.init_q[0])
+        arm.teleport(st.init_q)
+        robot.replan()
+
+
+def _end_of_tick(st: _Arbiter, *, human: CollabHuman, predictor: Any, n_goals: int, v: Any,
+                 p_h: tuple[float, float, float], p_ee: tuple[float, float, float]) -> Any:
+    """Steps 9-11: human motion, the start-of-tick records and the wrong-goal measure; returns
+    the belief."""
+    if v[0] != 0.0 or v[1] != 0.0 or v[2] != 0.0:
+        human.move(v)
+    st.human_xy.append((p_h[0], p_h[1]))
+    st.robot_xy.append((p_ee[0], p_ee[1]))
+    if st.prev_ee is not None:
+        st.path_r += math.dist(st.prev_ee, p_ee)  # includes teleport jumps (reference)
+        st.path_h += math.dist(st.prev_h, p_h)
+    st.prev_ee, st.prev_h = p_ee, p_h
+    # 11. Wrong-goal probability with the belief after step 6 (a belief still on the goal the
+    # human just left gives the reference's STALE-BELIEF SPIKE ≈ 0.99).
+    probs = predictor.probs
+    cur = human.cur_goal
+    for k in range(n_goals):
+        if k != cur and probs[k] > st.max_wrong:
+            st.max_wrong = probs[k]
+    return probs
+
+
+_RECORDED = ("t", "robot_ee", "human", "robot_state", "human_state", "belief", "human_goal",
+             "robot_goal", "robot_q")
+
+
+def _trajectories(rec: dict[str, list[Any]], n_goals: int) -> dict[str, np.ndarray]:
+    return {
+        "t": np.asarray(rec["t"], dtype=np.float64),
+        "robot_ee": np.asarray(rec["robot_ee"], dtype=np.float64).reshape(-1, 3),
+        "human": np.asarray(rec["human"], dtype=np.float64).reshape(-1, 3),
+        "robot_state": np.asarray(rec["robot_state"], dtype=np.int8),
+        "human_state": np.asarray(rec["human_state"], dtype=np.int8),
+        "belief": np.asarray(rec["belief"], dtype=np.float64).reshape(-1, n_goals),
+        "human_goal": np.asarray(rec["human_goal"], dtype=np.int8),
+        "robot_goal": np.asarray(rec["robot_goal"], dtype=np.int8),
+        "robot_q": np.asarray(rec["robot_q"], dtype=np.float64).reshape(-1, 6),
+    }
+
+
 def run_episode(
     *,
     arm: MicoArm,
@@ -105,9 +242,12 @@ def run_episode(
     max_time: float = 100.0,
     q_init: tuple[float, ...] = Q0,
     record: bool = False,
-    timers: dict[str, float] | None = None,
 ) -> EpisodeResult:
     """Runs the arbiter loop of `domains.md` §4.8 until both agents are done or time is up.
+
+    The steps of a tick are the module's helpers (``_human_step``, ``_robot_step``,
+    ``_execute``, ``_end_of_tick``), looked up at call time, so a profiler can wrap them from
+    outside (``benchmarks/collab_throughput.py``).
 
     Args:
         arm: The arm (reset to ``q_init`` here).
@@ -117,46 +257,16 @@ def run_episode(
         max_time: Episode cap (100 s).
         q_init: Initial (and reset) configuration; joint 1 flips on replanning.
         record: Also return per-tick trajectories and state codes.
-        timers: If given, accumulates seconds spent in "kinematics", "policy", "human",
-            "self_collision".
     """
     policy: CollabPolicy = robot.policy
     predictor = policy.predictor
     n_goals = policy.n_goals
-    init_q = list(q_init)
-    arm.set_q(init_q)
+    st = _Arbiter(init_q=list(q_init), block=[False] * n_goals)
+    arm.set_q(st.init_q)
     if monitor is not None:
         monitor.reset()
         calls0, queries0 = monitor.calls, monitor.queries
-    clock = _time.perf_counter if timers is not None else None
-
-    block = [False] * n_goals
-    inference_on = True
-    human_done = robot_done = False
-    human_wait = robot_wait = 0.0
-    goal_human_pose: tuple[float, float, float] | None = None
-    max_wrong = 0.0
-    replans_jl = replans_sc = 0
-    bounded = 0
-    path_r = path_h = 0.0
-    human_xy: list[tuple[float, float]] = []
-    robot_xy: list[tuple[float, float]] = []
-    rec: dict[str, list[Any]] = {
-        k: []
-        for k in (
-            "t",
-            "robot_ee",
-            "human",
-            "robot_state",
-            "human_state",
-            "belief",
-            "human_goal",
-            "robot_goal",
-            "robot_q",
-        )
-    }
-    pose = None
-    prev_ee = prev_h = None
+    rec: dict[str, list[Any]] = {k: [] for k in _RECORDED}
     timed_out = False
     itr = 0
     while True:
@@ -168,110 +278,19 @@ def run_episode(
             timed_out = True
             break
         # 2. Start-of-tick poses (FK only when the arm moved or teleported).
-        if pose is None:
-            t0 = clock() if clock else 0.0
-            pose = arm.ee_pose()
-            if clock:
-                timers["kinematics"] += clock() - t0
-        p_ee, q_ee = pose
+        if st.pose is None:
+            st.pose = arm.ee_pose()
+        pose = st.pose
+        p_ee = pose[0]
         p_h = (human.position[0], human.position[1], human.position[2])
         if record:
             rec["robot_q"].append(arm.q)
-        t0 = clock() if clock else 0.0
-        # 3. Human.
-        v, hs = human.tick()
-        g = human.cur_goal
-        if hs is Status.WAITING:
-            if not block[g]:
-                block[g] = True
-                human.permit()
-                goal_human_pose = p_h
-                inference_on = False
-            else:
-                human_wait += DT
-        elif hs is Status.DONE:
-            human_done = True
-            block[g] = False
-            human.teleport_to_start()
-        elif hs is Status.RESETTING:
-            block[g] = False
-            human.teleport_to_start()
-        elif hs is Status.MOVING:
-            # The only place inference is switched back on: after the human's last permit it
-            # stays off, which is the reference's DEADLOCK → 100 s (module docstring).
-            inference_on = True
-        if clock:
-            t1 = clock()
-            timers["human"] += t1 - t0
-            t0 = t1
-        # 4.-5. Human action and belief update; robot pose for F and the actions.
-        u = A.user_twist(v)
-        policy.update_belief(p_h if inference_on else goal_human_pose, u)
-        policy.set_robot_pose(p_ee, q_ee)
-        # 6. Robot.
-        xi, rs, j = robot.tick(inference_on)
-        if rs is Status.WAITING:
-            if not block[j]:
-                block[j] = True
-                robot.permit()
-            else:
-                robot_wait += DT
-        elif rs is Status.DONE:
-            robot_done = True
-            block[j] = False
-            arm.teleport(init_q)
-            pose = None
-        elif rs is Status.RESETTING:
-            block[j] = False
-            arm.teleport(init_q)
-            pose = None
-        # 7. Synchrony hack: the human's reset ends only after the robot could not move.
-        if not robot.can_move:
-            human.stop_reset()
-        if clock:
-            t1 = clock()
-            timers["policy"] += t1 - t0
-            t0 = t1
-        # 8. Execute the twist; replanning check.
+        v = _human_step(st, human, p_h)
+        xi = _robot_step(st, arm=arm, human=human, robot=robot, v=v, p_h=p_h, pose=pose)
         if xi is not None:
-            solution = arm.execute_twist(xi)
-            bounded += solution.bounded
-            pose = None
-            if clock:
-                t1 = clock()
-                timers["kinematics"] += t1 - t0
-                t0 = t1
-            flag = solution.joint_limit_reached
-            collided = False
-            if not flag and monitor is not None:
-                collided = monitor.check()
-                if clock:
-                    t1 = clock()
-                    timers["self_collision"] += t1 - t0
-                    t0 = t1
-            if flag or collided:
-                replans_jl += flag
-                replans_sc += collided
-                init_q[0] = flip_init(init_q[0])
-                arm.teleport(init_q)
-                robot.replan()
-        # 9. Human motion (from the start-of-tick pose).
-        if v[0] != 0.0 or v[1] != 0.0 or v[2] != 0.0:
-            human.move(v)
-        # 10. Record the start-of-tick positions.
-        human_xy.append((p_h[0], p_h[1]))
-        robot_xy.append((p_ee[0], p_ee[1]))
-        if prev_ee is not None:
-            path_r += math.dist(prev_ee, p_ee)  # includes teleport jumps (reference)
-            path_h += math.dist(prev_h, p_h)
-        prev_ee, prev_h = p_ee, p_h
-        # 11. Wrong-goal probability with the belief after step 6 (a belief still on the goal
-        # the human just left gives the reference's STALE-BELIEF SPIKE ≈ 0.99).
-        probs = predictor.probs
-        cur = human.cur_goal
-        for k in range(n_goals):
-            if k != cur and probs[k] > max_wrong:
-                max_wrong = probs[k]
+            _execute(st, arm=arm, robot=robot, monitor=monitor, xi=xi)
+        probs = _end_of_tick(st, human=human, predictor=predictor, n_goals=n_goals, v=v, p_h=p_h,
+                             p_ee=p_ee)
         if record:
             rec["t"].append(itr * DT)
             rec["robot_ee"].append(p_ee)
@@ -279,29 +298,14 @@ def run_episode(
             rec["robot_state"].append(int(robot.state))
             rec["human_state"].append(int(human.state))
             rec["belief"].append(probs)
-            rec["human_goal"].append(cur)
+            rec["human_goal"].append(human.cur_goal)
             rec["robot_goal"].append(-1 if robot.goal is None else robot.goal)
-        if clock:
-            timers["policy"] += clock() - t0
         # 12. Both done.
-        if human_done and robot_done:
+        if st.human_done and st.robot_done:
             elapsed = itr * DT
             break
 
-    trajectories = None
-    if record:
-        trajectories = {
-            "t": np.asarray(rec["t"], dtype=np.float64),
-            "robot_ee": np.asarray(rec["robot_ee"], dtype=np.float64).reshape(-1, 3),
-            "human": np.asarray(rec["human"], dtype=np.float64).reshape(-1, 3),
-            "robot_state": np.asarray(rec["robot_state"], dtype=np.int8),
-            "human_state": np.asarray(rec["human_state"], dtype=np.int8),
-            "belief": np.asarray(rec["belief"], dtype=np.float64).reshape(-1, n_goals),
-            "human_goal": np.asarray(rec["human_goal"], dtype=np.int8),
-            "robot_goal": np.asarray(rec["robot_goal"], dtype=np.int8),
-            "robot_q": np.asarray(rec["robot_q"], dtype=np.float64).reshape(-1, 6),
-        }
-    stats: dict[str, Any] = {"bounded_solves": int(bounded)}
+    stats: dict[str, Any] = {"bounded_solves": int(st.bounded)}
     if monitor is not None:
         stats["collision_checks"] = monitor.calls - calls0
         stats["collision_pair_queries"] = monitor.queries - queries0
@@ -309,16 +313,16 @@ def run_episode(
         time=float(elapsed),
         ticks=itr,
         timed_out=timed_out,
-        human_wait=human_wait,
-        robot_wait=robot_wait,
-        max_wrong_goal_prob=float(max_wrong),
-        robot_path_length=path_r,
-        human_path_length=path_h,
-        replans_joint_limit=replans_jl,
-        replans_self_collision=replans_sc,
+        human_wait=st.human_wait,
+        robot_wait=st.robot_wait,
+        max_wrong_goal_prob=float(st.max_wrong),
+        robot_path_length=st.path_r,
+        human_path_length=st.path_h,
+        replans_joint_limit=st.replans_jl,
+        replans_self_collision=st.replans_sc,
         robot_goal_order=list(policy.visited),
-        human_xy=np.asarray(human_xy, dtype=np.float64).reshape(-1, 2),
-        robot_xy=np.asarray(robot_xy, dtype=np.float64).reshape(-1, 2),
+        human_xy=np.asarray(st.human_xy, dtype=np.float64).reshape(-1, 2),
+        robot_xy=np.asarray(st.robot_xy, dtype=np.float64).reshape(-1, 2),
         stats=stats,
-        trajectories=trajectories,
+        trajectories=_trajectories(rec, n_goals) if record else None,
     )
