@@ -135,6 +135,25 @@ def test_surrogate_defaults_live_once():
         128, 256, 256, 256, 128]
 
 
+def test_eval_tracking_and_report_defaults_live_once():
+    """The schemas hold these defaults; the YAML files only choose (eval.kind) or override."""
+    import inspect
+    from pathlib import Path
+
+    from sasgen.config import EvalConfig
+    from sasgen.eval.dask import DaskEvaluator
+
+    conf = Path(__file__).resolve().parents[1] / "sasgen" / "conf"
+    for name in ("local", "dask"):
+        assert set(OmegaConf.load(conf / "eval" / f"{name}.yaml")) == {"kind"}
+    assert "tracking" not in OmegaConf.load(conf / "config.yaml")
+    assert all(not v for v in OmegaConf.load(conf / "report.yaml").values())
+    params = inspect.signature(DaskEvaluator).parameters
+    for key in ("chunk_size", "timeout_s", "dashboard", "host"):
+        assert params[key].default == getattr(EvalConfig, key), key
+    assert compose_config(["eval=dask"]).eval.chunk_size == EvalConfig.chunk_size == 16
+
+
 def test_config_roundtrips_to_yaml():
     cfg = compose_config(["algo=dsas", "domain=collab2"])
     text = OmegaConf.to_yaml(cfg, resolve=True)
