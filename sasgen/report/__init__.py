@@ -1,6 +1,7 @@
 """Results of experiments: paper-style tables, curves, archive heatmaps and scenario replays.
 
-Commands (``key=value`` arguments, defaults in ``conf/report.yaml``):
+Commands (``key=value`` arguments; defaults in :mod:`sasgen.report.config`, site overrides in
+``conf/report.yaml``):
 
 - ``python -m sasgen.report experiment=<name>``: QD-score table (Table 2 / 3), significance
   tests, QD-score curves, final-archive heatmaps (Fig. 8-9), logged surrogate errors
