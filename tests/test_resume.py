@@ -58,11 +58,7 @@ ALGOS = {
 KILL_AT = 2
 
 
-@pytest.mark.parametrize("name", [
-    "random", "map_elites", "cma_mae",
-    pytest.param("sas", marks=pytest.mark.slow),  # many short outer iterations; dsas stays fast
-    "dsas",
-])
+@pytest.mark.parametrize("name", list(ALGOS))
 def test_resume_after_k_iterations_matches_uninterrupted(tmp_path, name):
     overrides = ["domain=teleop", "budget=40", "seed=5", "progress=false",
                  "tracking.enabled=false", "eval.isolation=none", *ALGOS[name]]
