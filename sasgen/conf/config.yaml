@@ -18,11 +18,8 @@ progress: true         # progress bar (silent when stdout is not a terminal)
 resume: null           # path of a run dir to continue (see README, "Resume")
 checkpoint: true
 
-tracking:
-  enabled: true
-  # MLflow store: $MLFLOW_TRACKING_URI when set, else sqlite:///mlflow.db in the launch folder
-  uri: ${oc.env:MLFLOW_TRACKING_URI,sqlite:///mlflow.db}
-  experiment: sasgen
+# tracking (enabled; uri $MLFLOW_TRACKING_URI when set, else sqlite:///mlflow.db; experiment
+# sasgen): TrackingConfig's defaults
 
 hydra:
   callbacks:

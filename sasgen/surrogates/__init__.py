@@ -7,24 +7,12 @@
 """
 
 from sasgen.surrogates.dataset import SurrogateDataset
-from sasgen.surrogates.model import (
-    DEFAULT_CONFIG,
-    SurrogateError,
-    SurrogateModel,
-    merge_config,
-    resolve_device,
-)
-from sasgen.surrogates.networks import (
-    FastSurrogateNet,
-    MLPNet,
-    OccupancyNet,
-    PredictNet,
-    resolve_fusion,
-)
+from sasgen.surrogates.fast_infer import FastSurrogateNet
+from sasgen.surrogates.model import SurrogateError, SurrogateModel, resolve_device
+from sasgen.surrogates.networks import MLPNet, OccupancyNet, PredictNet, resolve_fusion
 from sasgen.surrogates.scoring import SurrogateJacobianScores, SurrogateScorer, SurrogateScores
 
 __all__ = [
-    "DEFAULT_CONFIG",
     "FastSurrogateNet",
     "MLPNet",
     "OccupancyNet",
@@ -35,7 +23,6 @@ __all__ = [
     "SurrogateModel",
     "SurrogateScorer",
     "SurrogateScores",
-    "merge_config",
     "resolve_device",
     "resolve_fusion",
 ]

@@ -27,7 +27,14 @@ from typing import Any
 
 import numpy as np
 
-from sasgen.config import CollabConfig, CollabMeasures, CollabObjective, UserCommand
+from sasgen.config import (
+    CollabConfig,
+    CollabMeasures,
+    CollabObjective,
+    CollisionSchedule,
+    HumanPenalty,
+    UserCommand,
+)
 from sasgen.domains import assistance as A
 from sasgen.domains.base import Domain, ScenarioError, ScenarioResult
 from sasgen.domains.collab import scenario as S
@@ -70,8 +77,9 @@ class CollabDomain(Domain):
         objective_kind: ``time`` (T) or ``team_performance`` (``max_time − T``, App. I).
         human_search: 11-D θ with the stochastic human (§4.11).
         reg_coeff: Weight of ``reg_cost`` in the search objective.
-        profile_timers: Set to a dict to accumulate per-part seconds ("repair", "mdp",
-            "kinematics", "policy", "human", "self_collision"); None (default) = off.
+        profile_timers: Set to a dict to accumulate the seconds of the two steps before the
+            episode ("repair", "mdp"); None (default) = off. The episode's own split is
+            measured from outside (``benchmarks/collab_throughput.py`` wraps its steps).
     """
 
     def __init__(self, *, cfg: Any) -> None:
@@ -106,12 +114,9 @@ class CollabDomain(Domain):
         self.human_vel_coeff = float(ccfg.human_vel_coeff)
         self.softmax_temperature = float(ccfg.softmax_temperature)
         self.self_collision = bool(ccfg.self_collision)
-        if ccfg.collision_schedule not in ("bounded", "every_tick"):
-            raise ValueError(f"collab.collision_schedule: unknown {ccfg.collision_schedule!r}")
-        self.collision_schedule = str(ccfg.collision_schedule)
-        if ccfg.human_penalty not in ("reference", "single"):
-            raise ValueError(f"collab.human_penalty: unknown {ccfg.human_penalty!r}")
-        self.human_penalty_reference = ccfg.human_penalty == "reference"
+        # Checked when the config is composed; a plain-dict config (a worker's) converts here.
+        self.collision_schedule = CollisionSchedule(ccfg.collision_schedule).value
+        self.human_penalty_reference = HumanPenalty(ccfg.human_penalty) is HumanPenalty.reference
         self.user_command = UserCommand(ccfg.user_command)
         self.regions = collab_regions()
         self.repairer = MIQPRepair(
@@ -182,9 +187,6 @@ class CollabDomain(Domain):
         human = CollabHuman(mdp=mdp, goals=goals, vel_coeff=vel_coeff, rng=rng,
                             clip_3d=self.user_command is UserCommand.clip_3d)
         robot = CollabRobot(policy=CollabPolicy(goals=goals))
-        if timers is not None:
-            for key in ("kinematics", "policy", "human", "self_collision"):
-                timers.setdefault(key, 0.0)
         episode = run_episode(
             arm=self.arm,
             human=human,
@@ -192,7 +194,6 @@ class CollabDomain(Domain):
             monitor=self.monitor if self.self_collision else None,
             max_time=self.max_time,
             record=record,
-            timers=timers,
         )
         return self._result(episode, repair.positions, repaired, reg_cost, mdp, info, record)
 
