@@ -25,16 +25,14 @@ from sasgen.domains import Domain, build_domain
 from sasgen.eval import build_evaluator
 from sasgen.eval.base import with_progress
 from sasgen.threads import apply_threads, job_threads
-from sasgen.tracking import JsonlSink, Progress, Sink, Tracker
+from sasgen.tracking import Progress, Sink, Tracker, build_sinks
 from sasgen.tracking.base import flatten
 
-__all__ = ["run", "build_algorithm", "end_of_run_message", "RunResult", "PARENT_RUN_ENV", "ITR_METRIC",
+__all__ = ["run", "build_algorithm", "end_of_run_message", "RunResult", "ITR_METRIC",
            "UNUSED_KEYS"]
 
 log = logging.getLogger("sasgen")
 
-#: Environment variable through which a sweep's parent MLflow run reaches its jobs.
-PARENT_RUN_ENV = "SASGEN_PARENT_RUN_ID"
 #: The outer iteration, logged as a metric of its own: the metric step is the number of real
 #: evaluations so far, so that runs of different batch sizes line up (paper Sec. 5 compares
 #: QD-scores at equal numbers of evaluations).
@@ -63,25 +61,6 @@ def build_algorithm(cfg: DictConfig, domain: Domain) -> SearchAlgorithm:
 
     return SurrogateAssistedSearch(domain=domain, algo_cfg=cfg.algo, surrogate_cfg=cfg.surrogate,
                                    budget=cfg.budget, seed=cfg.seed, device=str(cfg.device))
-
-
-def _make_sinks(cfg: DictConfig, output_dir: Path, run_id: str | None) -> list[Sink]:
-    sinks: list[Sink] = [JsonlSink(output_dir / "metrics.jsonl")]
-    if cfg.tracking.enabled:
-        from sasgen.tracking.mlflow_sink import MlflowSink
-
-        name = cfg.tracking.run_name or f"{cfg.algo.name}-{cfg.domain.name}-s{cfg.seed}"
-        sinks.append(
-            MlflowSink(
-                uri=str(cfg.tracking.uri),
-                experiment=str(cfg.tracking.experiment),
-                run_name=name,
-                run_id=run_id,
-                parent_run_id=os.environ.get(PARENT_RUN_ENV) or None,
-                tags={"algo": cfg.algo.name, "domain": cfg.domain.name, "seed": str(cfg.seed)},
-            )
-        )
-    return sinks
 
 
 #: Config keys (and sub-trees) only the surrogate algorithms read.
@@ -260,7 +239,7 @@ def run(
         algo = build_algorithm(cfg, domain)
     output_dir.mkdir(parents=True, exist_ok=True)
 
-    tracker = Tracker(_make_sinks(cfg, output_dir, run_id) + list(extra_sinks or []))
+    tracker = Tracker(build_sinks(cfg, output_dir, run_id) + list(extra_sinks or []))
     replaced = [s for s in tracker.sinks if getattr(s, "replaces", None)]
     if replaced:
         _replay_local_record(replaced[0], cfg, output_dir, algo.itr)

@@ -1,9 +1,40 @@
-"""Where scenarios are evaluated: in process or on Dask distributed (`ecosystem.md` §6).
+"""Where scenarios are evaluated: in a child process, in process, or on Dask distributed
+(`ecosystem.md` §6).
 
-Algorithms only see :class:`Evaluator`; they never know where scenarios run.
+Algorithms only see :class:`Evaluator`; they never know where scenarios run. The factory
+:func:`build_evaluator` lives here, above the evaluators it builds.
 """
 
-from sasgen.eval.base import Evaluator, build_evaluator
+from __future__ import annotations
+
+from typing import Any
+
+from sasgen.eval.base import Evaluator
 from sasgen.eval.local import SerialEvaluator
 
 __all__ = ["Evaluator", "SerialEvaluator", "build_evaluator"]
+
+
+def build_evaluator(eval_cfg: Any, domain_cfg: Any) -> Evaluator:
+    """Builds the evaluator named by ``eval_cfg.kind`` (``local`` or ``dask``)."""
+    kind = str(eval_cfg.kind)  # an EvalKind, checked when the config is composed
+    if kind == "local":
+        return SerialEvaluator(
+            domain_cfg=domain_cfg,
+            timeout_s=float(eval_cfg.timeout_s),
+            isolation=eval_cfg.isolation,
+        )
+    if kind == "dask":
+        from sasgen.eval.dask import DaskEvaluator
+
+        return DaskEvaluator(
+            domain_cfg=domain_cfg,
+            address=eval_cfg.address,
+            scheduler_file=eval_cfg.scheduler_file,
+            n_workers=eval_cfg.n_workers,
+            chunk_size=int(eval_cfg.chunk_size),
+            timeout_s=float(eval_cfg.timeout_s),
+            dashboard=bool(eval_cfg.dashboard),
+            host=str(eval_cfg.host),
+        )
+    raise ValueError(f"eval.kind must be one of ['local', 'dask'], got {kind!r}")

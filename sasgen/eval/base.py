@@ -10,7 +10,7 @@ import numpy as np
 
 from sasgen.domains.base import ScenarioResult
 
-__all__ = ["ChunkedProgress", "Evaluator", "build_evaluator", "with_progress"]
+__all__ = ["ChunkedProgress", "Evaluator", "with_progress"]
 
 
 class Evaluator(abc.ABC):
@@ -104,30 +104,3 @@ def with_progress(evaluator: Evaluator, progress: Callable[[int], None] | None, 
         evaluator.progress = progress
         return evaluator
     return ChunkedProgress(inner=evaluator, progress=progress, chunk=chunk)
-
-
-def build_evaluator(eval_cfg: Any, domain_cfg: Any) -> Evaluator:
-    """Builds the evaluator named by ``eval_cfg.kind`` (``local`` or ``dask``)."""
-    kind = str(eval_cfg.kind)  # an EvalKind, checked when the config is composed
-    if kind == "local":
-        from sasgen.eval.local import SerialEvaluator
-
-        return SerialEvaluator(
-            domain_cfg=domain_cfg,
-            timeout_s=float(eval_cfg.timeout_s),
-            isolation=eval_cfg.isolation,
-        )
-    if kind == "dask":
-        from sasgen.eval.dask import DaskEvaluator
-
-        return DaskEvaluator(
-            domain_cfg=domain_cfg,
-            address=eval_cfg.address,
-            scheduler_file=eval_cfg.scheduler_file,
-            n_workers=eval_cfg.n_workers,
-            chunk_size=int(eval_cfg.chunk_size),
-            timeout_s=float(eval_cfg.timeout_s),
-            dashboard=bool(eval_cfg.dashboard),
-            host=str(eval_cfg.host),
-        )
-    raise ValueError(f"eval.kind must be one of ['local', 'dask'], got {kind!r}")

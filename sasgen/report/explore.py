@@ -167,8 +167,8 @@ def render_scenario(job: dict[str, Any]) -> dict[str, Any]:
         ``{"topdown": PNG bytes, "gif": GIF bytes or None, "used_joints": bool or None,
         "seconds": float}``.
     """
-    from sasgen.report.animation import render_gif
-    from sasgen.report.topdown import plot_topdown
+    from sasgen.viz.animation import render_gif
+    from sasgen.viz.topdown import plot_topdown
 
     start = time.perf_counter()
     gif_cfg = job["gif"]

@@ -242,7 +242,7 @@ def _title(cfg: DictConfig, run_id: str, elite: Elite, names: Sequence[str]) -> 
 
 
 def _goal_labels(kind: str, n: int) -> list[str]:
-    from sasgen.report.layout import goal_labels_for
+    from sasgen.viz.layout import goal_labels_for
 
     return goal_labels_for(kind, n)
 
@@ -255,8 +255,8 @@ def replay(cfg: DictConfig, *, client=None) -> ReplayOutcome:
         client: An ``MlflowClient`` (default: one for ``cfg.tracking_uri``).
     """
     from sasgen.domains import build_domain
-    from sasgen.report.animation import render_gif
-    from sasgen.report.topdown import plot_topdown
+    from sasgen.viz.animation import render_gif
+    from sasgen.viz.topdown import plot_topdown
 
     client = client or client_for(str(cfg.tracking_uri))
     run_id = str(cfg.run_id)

@@ -6,5 +6,7 @@ imports mlflow (lazily).
 
 from sasgen.tracking.base import JsonlSink, MemorySink, Sink, Tracker
 from sasgen.tracking.progress import Progress
+from sasgen.tracking.sinks import PARENT_RUN_ENV, build_sinks
 
-__all__ = ["JsonlSink", "MemorySink", "Progress", "Sink", "Tracker"]
+__all__ = ["JsonlSink", "MemorySink", "PARENT_RUN_ENV", "Progress", "Sink", "Tracker",
+           "build_sinks"]

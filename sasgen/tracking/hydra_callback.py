@@ -30,7 +30,7 @@ class MlflowSweepCallback(Callback):
         self._uri: str | None = None
 
     def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
-        from sasgen.run import PARENT_RUN_ENV
+        from sasgen.tracking.sinks import PARENT_RUN_ENV
 
         if not config.tracking.enabled:
             return
@@ -52,7 +52,7 @@ class MlflowSweepCallback(Callback):
         log.info("sweep parent MLflow run %s", sink.run_id)
 
     def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
-        from sasgen.run import PARENT_RUN_ENV
+        from sasgen.tracking.sinks import PARENT_RUN_ENV
 
         if self.parent_run_id is None:
             return

@@ -11,8 +11,12 @@ import pytest
 from PIL import Image
 from report_support import compose_config
 
-from sasgen.report import topdown as topdown_mod
-from sasgen.report.animation import (
+from sasgen.report.config import ReplayConfig, parse_args
+from sasgen.report.domain_info import episode_outcome
+from sasgen.report.replay import replay
+from sasgen.report.runs import client_for, download_artifact
+from sasgen.viz import topdown as topdown_mod
+from sasgen.viz.animation import (
     SIDE_MARGIN,
     TEXT_BAND,
     Camera,
@@ -23,10 +27,6 @@ from sasgen.report.animation import (
     render_gif,
     scene_points,
 )
-from sasgen.report.config import ReplayConfig, parse_args
-from sasgen.report.domain_info import episode_outcome
-from sasgen.report.replay import replay
-from sasgen.report.runs import client_for, download_artifact
 from sasgen.viz.figures import FIGURE_DPI
 
 W, H = 240, 180

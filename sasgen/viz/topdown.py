@@ -9,7 +9,8 @@ from pathlib import Path
 
 import numpy as np
 
-from sasgen.report.layout import (
+from sasgen.viz.figures import new_figure, save_figure
+from sasgen.viz.layout import (
     BASE_POSITION,
     GOAL_HALF,
     MAIN_TABLE,
@@ -17,7 +18,6 @@ from sasgen.report.layout import (
     WORKSPACE_PLATES,
     regions_for,
 )
-from sasgen.viz.figures import new_figure, save_figure
 
 __all__ = ["path_segments", "plot_topdown", "time_mark_step"]
 

@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from sasgen.report.layout import (
+from sasgen.viz.layout import (
     BASE_POSITION,
     GOAL_HALF,
     HUMAN_RADIUS,
@@ -322,21 +322,15 @@ class SceneRenderer:
 
 
 def _state_text(trajectories: Mapping[str, np.ndarray], i: int) -> str:
-    parts = []
-    for key, enum_name, module in (("robot_state", "RobotState", "robot"),
-                                   ("human_state", "HumanState", "human")):
-        codes = trajectories.get(key)
-        if codes is None:
-            continue
-        code = int(np.asarray(codes)[i])
-        try:
-            import importlib
+    from sasgen.domains.collab.human import HumanState
+    from sasgen.domains.collab.robot import RobotState
 
-            enum = getattr(importlib.import_module(f"sasgen.domains.collab.{module}"), enum_name)
-            name = enum(code).name.lower()
-        except Exception:  # noqa: BLE001 - labels are cosmetic
-            name = str(code)
-        parts.append(f"{module}: {name}")
+    parts = []
+    for key, enum, who in (("robot_state", RobotState, "robot"),
+                           ("human_state", HumanState, "human")):
+        codes = trajectories.get(key)
+        if codes is not None:
+            parts.append(f"{who}: {enum(int(np.asarray(codes)[i])).name.lower()}")
     return "   ".join(parts)
 
 
