@@ -4,7 +4,7 @@
         [--dtypes float32,bfloat16] [--model RUN_DIR/surrogate/model.pt] [--pyribs-baseline]
 
 One inner iteration = 8 emitters x 37 surrogate predictions (+ 8 solution points with their
-Jacobians for DSAS) plus pyribs ask/tell (`search.md` §2.1-§2.2, §4). By default the surrogate
+Jacobians for DSAS) plus pyribs ask/tell (`docs/algorithms.md` §3.2–§3.3, §5). By default the surrogate
 is the paper's architecture briefly trained on a synthetic dataset (speed does not depend on the
 weights); ``--model`` loads a trained surrogate instead (a run's ``surrogate/model.pt``
 artifact; its ``dataset.npz`` next to it is used for the fidelity reference).
@@ -16,7 +16,7 @@ and the median round.
 Fidelity of bfloat16 (``surrogate.inference.dtype=bfloat16`` or ``auto``): the elites of the
 float32 SAS inner loop are re-scored with bf16 convolutions. Printed: the share that stays in
 the same surrogate-archive cell, the share that stays in the same downsample block (the blocks
-decide which scenarios are evaluated for real, `search.md` §3c), the number of blocks covered,
+decide which scenarios are evaluated for real, `docs/algorithms.md` §4.4), the number of blocks covered,
 and the largest objective change. With ``--model``, the same block agreement of the float32
 surrogate against the TRUE measures of its dataset is printed for scale.
 """

@@ -1,4 +1,4 @@
-"""Surrogate speed and fast-path accuracy (`search.md` §4, §6).
+"""Surrogate speed and fast-path accuracy (`docs/algorithms.md` §5, `docs/surrogate.md`).
 
 One inner iteration of SAS scores 296 solutions (8 emitters x 37); DSAS additionally scores the
 8 emitter means with their Jacobians. This script trains the paper's surrogate on a synthetic
@@ -46,7 +46,7 @@ DQD_POINTS = 8
 
 
 def _grid(points: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    """Visit histogram (32x32, sums to 1) with the cell rule of `search.md` §6.4."""
+    """Visit histogram (32x32, sums to 1) with the cell rule of `docs/surrogate.md` §4."""
     idx = np.clip(((32 * (points - lo) + 1e-9) / (hi - lo)).astype(int), 0, 31)
     grid = np.zeros((32, 32))
     np.add.at(grid, (idx[:, 0], idx[:, 1]), 1.0)

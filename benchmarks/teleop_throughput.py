@@ -1,4 +1,4 @@
-"""Teleoperation evaluation throughput on one core (`domains.md` §3).
+"""Teleoperation evaluation throughput on one core (`docs/domains.md` §3).
 
 Usage::
 

@@ -37,7 +37,7 @@ class AlgoKind(str, enum.Enum):
 
 
 class TeleopMethod(str, enum.Enum):
-    shared_autonomy = "shared_autonomy"  # hindsight optimisation, `domains.md` §3.3
+    shared_autonomy = "shared_autonomy"  # hindsight optimisation, `docs/domains.md` §3.3
     blend = "blend"  # policy blending, App. G.1
 
 
@@ -149,7 +149,7 @@ class ArchiveConfig:
 
 @dataclasses.dataclass
 class MapElitesConfig:
-    """Domain-dependent MAP-Elites settings (`search.md` §2.4)."""
+    """Domain-dependent MAP-Elites settings (`docs/algorithms.md` §3.5)."""
 
     x0: List[float] = MISSING
     sigma: List[float] = MISSING  # one value (isotropic) or one per dimension
@@ -158,7 +158,7 @@ class MapElitesConfig:
 
 @dataclasses.dataclass
 class TeleopConfig:
-    """Shared control teleoperation (`domains.md` §3)."""
+    """Shared control teleoperation (`docs/domains.md` §3)."""
 
     method: TeleopMethod = TeleopMethod.shared_autonomy
     max_time: float = 10.0  # 20 s for policy blending
@@ -172,7 +172,7 @@ class TeleopConfig:
 
 @dataclasses.dataclass
 class RepairConfig:
-    """MIQP scenario repair (App. C, `domains.md` §4.2)."""
+    """MIQP scenario repair (App. C, `docs/domains.md` §4.2)."""
 
     time_limit_s: float = 2.0
     half_size: float = 0.025 + 1e-6
@@ -181,7 +181,7 @@ class RepairConfig:
 
 @dataclasses.dataclass
 class CollabConfig:
-    """Shared workspace collaboration (`domains.md` §4)."""
+    """Shared workspace collaboration (`docs/domains.md` §4)."""
 
     measures: CollabMeasures = CollabMeasures.dist_gp
     objective: CollabObjective = CollabObjective.time
@@ -222,7 +222,7 @@ class DomainConfig:
 
 @dataclasses.dataclass
 class AlgoConfig:
-    """Search algorithm settings; every pyribs setting is explicit (`search.md` §2, §11)."""
+    """Search algorithm settings; every pyribs setting is explicit (`docs/algorithms.md` §3, `docs/libraries.md` §3)."""
 
     name: str = MISSING
     kind: AlgoKind = MISSING
@@ -382,7 +382,7 @@ class Isolation(str, enum.Enum):
 
 @dataclasses.dataclass
 class EvalConfig:
-    """Where evaluations run (`ecosystem.md` §6)."""
+    """Where evaluations run (`docs/libraries.md` §6)."""
 
     kind: EvalKind = EvalKind.local
     address: str | None = None  # dask scheduler address; None = LocalCluster

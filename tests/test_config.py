@@ -31,7 +31,7 @@ def test_every_algo_domain_composes_and_validates(algo, domain):
 
 
 def test_paper_settings():
-    """Spot-check the paper's hyperparameters (search.md §1-§2)."""
+    """Spot-check the paper's hyperparameters (docs/algorithms.md §2–§3)."""
     cfg = compose_config(["algo=cma_mae", "domain=teleop"])
     assert cfg.budget == 10_000
     assert (cfg.algo.num_emitters, cfg.algo.batch_size) == (8, 37)

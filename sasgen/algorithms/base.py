@@ -2,8 +2,8 @@
 
 Data flows one way: the algorithm asks its emitters for scenarios, the evaluator simulates them,
 successful results go to the final (ground-truth) archive with the raw objective and 2-D
-measures, and the algorithm's own search archive gets the regularized objective (`search.md`
-§5). Failed evaluations are counted, recorded with their reason and kept out of every archive.
+measures, and the algorithm's own search archive gets the regularized objective (`docs/algorithms.md`
+§6.1). Failed evaluations are counted, recorded with their reason and kept out of every archive.
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ from sasgen.qd.archives import FINAL_EXTRA_FIELDS, archive_metrics, make_archive
 __all__ = ["SearchAlgorithm", "FailureRecord", "FAILED_OBJECTIVE"]
 
 #: Objective told to a scheduler for a failed or skipped solution: far below threshold_min, so
-#: it never enters the search archive and ranks last in every emitter (`search.md` §11, item 5).
+#: it never enters the search archive and ranks last in every emitter (`docs/algorithms.md` §6.2).
 FAILED_OBJECTIVE = -1000.0
 
 

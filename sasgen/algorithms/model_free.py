@@ -1,4 +1,4 @@
-"""Model-free QD baselines: random search, MAP-Elites and CMA-MAE (`search.md` §2.3–§2.5).
+"""Model-free QD baselines: random search, MAP-Elites and CMA-MAE (`docs/algorithms.md` §3.4–§3.6).
 
 Each outer iteration is one ``scheduler.ask()`` -> real evaluation -> ``scheduler.tell()``;
 the scheduler and emitters persist for the whole run. The last batch is truncated so that
@@ -68,7 +68,7 @@ class ModelFreeSearch(SearchAlgorithm):
 
     The scheduler owns the search archive (learning rate 0.1, threshold_min 0; 5-D with the
     region measures for collaboration) and receives the regularized objective; the final
-    archive gets the raw objective (`search.md` §5).
+    archive gets the raw objective (`docs/algorithms.md` §6.1).
     """
 
     def __init__(self, *, domain: Domain, algo_cfg: Any, me_cfg: Any, budget: int, seed: int):

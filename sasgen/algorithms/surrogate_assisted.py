@@ -1,9 +1,9 @@
 """SAS and DSAS: surrogate-assisted scenario generation (paper App. A, Algorithm 1).
 
-Outer loop (`search.md` §3): 100 uniform initial evaluations; then per outer iteration
+Outer loop (`docs/algorithms.md` §4): 100 uniform initial evaluations; then per outer iteration
 (a) retrain the surrogate on every successful real evaluation, (b) run ``inner_itrs`` QD
 iterations on the surrogate in a fresh surrogate archive with fresh emitters (CMA-MAE for SAS,
-CMA-MAEGA with surrogate gradients for DSAS, `search.md` §4), (c) downsample the surrogate
+CMA-MAEGA with surrogate gradients for DSAS, `docs/algorithms.md` §5), (c) downsample the surrogate
 archive to one uniformly drawn elite per block, (d) evaluate the picks for real, add them to
 the final archive and the dataset. The run stops at exactly ``budget`` evaluations.
 """
@@ -249,7 +249,7 @@ class SurrogateAssistedSearch(SearchAlgorithm):
         return nonfinite
 
     def _inner_step(self, scheduler: Scheduler, scorer) -> int:
-        """One inner iteration (`search.md` §4); returns the number of non-finite predictions."""
+        """One inner iteration (`docs/algorithms.md` §5); returns the number of non-finite predictions."""
         nonfinite = 0
         if self.dqd:
             sols = scheduler.ask_dqd()

@@ -1,4 +1,4 @@
-"""Shared-autonomy assistance machinery used by both domains (`domains.md` §2.4-§2.7).
+"""Shared-autonomy assistance machinery used by both domains (`docs/domains.md` §2.4–§2.7).
 
 Goal target poses, the quaternion distance and the "at goal" test; the Huber cost / value / Q /
 action of one target (hindsight optimisation, Javdani et al.); the goal predictor (belief over
@@ -63,13 +63,13 @@ ZERO_TWIST: Twist = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 
 # ------------------------------------------------------------------------------ goals (§2.4)
 
-#: Height of every goal object (hard-coded in ``detect_morsel.py``, `domains.md` §2.1).
+#: Height of every goal object (hard-coded in ``detect_morsel.py``, `docs/domains.md` §2.1).
 GOAL_Z = 0.96
-#: Goal object rotation R_goal = [[0,0,1],[1,0,0],[0,1,0]] (target pose T1, `domains.md` §2.1).
+#: Goal object rotation R_goal = [[0,0,1],[1,0,0],[0,1,0]] (target pose T1, `docs/domains.md` §2.1).
 GOAL_QUATERNION: Quat = (0.5, 0.5, 0.5, 0.5)
-#: Rz(π)·R_goal = [[0,0,-1],[-1,0,0],[0,1,0]] (target pose T2, `domains.md` §2.4).
+#: Rz(π)·R_goal = [[0,0,-1],[-1,0,0],[0,1,0]] (target pose T2, `docs/domains.md` §2.4).
 GOAL_QUATERNION_FLIPPED: Quat = (0.5, -0.5, -0.5, 0.5)
-#: "At goal" thresholds (`domains.md` §2.4): 1 cm (3-D), π/48 teleop, π/4 collab.
+#: "At goal" thresholds (`docs/domains.md` §2.4): 1 cm (3-D), π/48 teleop, π/4 collab.
 TRANS_THRESHOLD = 0.01
 QUAT_THRESHOLD_TELEOP = math.pi / 48
 QUAT_THRESHOLD_COLLAB = math.pi / 4
@@ -133,7 +133,7 @@ def quat_multiply(a: Quat, b: Quat) -> Quat:
 
 
 def quat_distance(q1: Sequence[float], q2: Sequence[float]) -> float:
-    """Rotation angle between two unit quaternions (`domains.md` §2.4).
+    """Rotation angle between two unit quaternions (`docs/domains.md` §2.4).
 
     ``w = (q2 ⊗ q1⁻¹).w`` (= ``q1·q2`` for unit quaternions), clipped to
     ``[−0.999999, 0.9999999]`` (the asymmetric clip of the reference), ``φ = 2·acos(w)``,
@@ -150,7 +150,7 @@ def quat_distance(q1: Sequence[float], q2: Sequence[float]) -> float:
 
 @dataclasses.dataclass(frozen=True)
 class Goal:
-    """A goal object and its two target EE poses (`domains.md` §2.4).
+    """A goal object and its two target EE poses (`docs/domains.md` §2.4).
 
     Attributes:
         position: Goal (= both targets') position ``(x, y, z)``.
@@ -162,7 +162,7 @@ class Goal:
 
 
 def make_goal(x: float, y: float, z: float = GOAL_Z) -> Goal:
-    """Goal at ``(x, y, z)`` with the target poses T1 and T2 (`domains.md` §2.4)."""
+    """Goal at ``(x, y, z)`` with the target poses T1 and T2 (`docs/domains.md` §2.4)."""
     return Goal(position=(float(x), float(y), float(z)))
 
 
@@ -198,35 +198,35 @@ def check_at_goal(
 
 
 def value_translation(d: float) -> float:
-    """V_t(d): ½K_t d² + c_t d if d ≤ δ_t, else M_t d − S_t (`domains.md` §2.5)."""
+    """V_t(d): ½K_t d² + c_t d if d ≤ δ_t, else M_t d − S_t (`docs/domains.md` §2.5)."""
     if d <= TRANS_DELTA:
         return 0.5 * TRANS_K * d * d + TRANS_C * d
     return TRANS_M * d - TRANS_S
 
 
 def cost_translation(d: float) -> float:
-    """C_t(d): τ·M_t if d > δ_t, else τ·(K_t d + c_t) (`domains.md` §2.5)."""
+    """C_t(d): τ·M_t if d > δ_t, else τ·(K_t d + c_t) (`docs/domains.md` §2.5)."""
     if d > TRANS_DELTA:
         return ACTION_APPLY_TIME * TRANS_M
     return ACTION_APPLY_TIME * (TRANS_K * d + TRANS_C)
 
 
 def value_rotation(theta: float) -> float:
-    """V_r(θ): w_r(½K_r θ² + c_r θ) if θ ≤ δ_r, else w_r(M_r θ − S_r) (`domains.md` §2.5)."""
+    """V_r(θ): w_r(½K_r θ² + c_r θ) if θ ≤ δ_r, else w_r(M_r θ − S_r) (`docs/domains.md` §2.5)."""
     if theta <= ROT_DELTA:
         return ROT_W * (0.5 * ROT_K * theta * theta + ROT_C * theta)
     return ROT_W * (ROT_M * theta - ROT_S)
 
 
 def cost_rotation(theta: float) -> float:
-    """C_r(θ): τ·w_r·M_r if θ > δ_r, else τ·w_r(K_r θ + c_r) (`domains.md` §2.5)."""
+    """C_r(θ): τ·w_r·M_r if θ > δ_r, else τ·w_r(K_r θ + c_r) (`docs/domains.md` §2.5)."""
     if theta > ROT_DELTA:
         return ACTION_APPLY_TIME * ROT_W * ROT_M
     return ACTION_APPLY_TIME * ROT_W * (ROT_K * theta + ROT_C)
 
 
 def action_translation(p_eval: Sequence[float], p_target: Sequence[float]) -> Vec3:
-    """Translational action ``a_v = −∇V_t / ρ_t`` at ``p_eval`` (`domains.md` §2.5).
+    """Translational action ``a_v = −∇V_t / ρ_t`` at ``p_eval`` (`docs/domains.md` §2.5).
 
     ``g = M_t Δ/D`` if ``D > δ_t`` else ``c_t Δ/D + K_t Δ``; scaled by ``D/0.02`` below 2 cm.
     Far from the target the speed is ``2.45/40 = 0.06125`` m/s. At ``D = 0`` the action is 0
@@ -287,7 +287,7 @@ def target_action(
     q_target: Sequence[float],
     theta: float | None = None,
 ) -> Twist:
-    """Full 6-D action ``−∂Q`` of one target at ``(p_eval, q_eval)`` (`domains.md` §2.5)."""
+    """Full 6-D action ``−∂Q`` of one target at ``(p_eval, q_eval)`` (`docs/domains.md` §2.5)."""
     if theta is None:
         theta = quat_distance(q_eval, q_target)
     vx, vy, vz = action_translation(p_eval, p_target)
@@ -324,7 +324,7 @@ def apply_twist(
 
 
 class TargetEvaluation(NamedTuple):
-    """Value, Q-value and action of a goal's min-value target (AP1G, `domains.md` §2.5).
+    """Value, Q-value and action of a goal's min-value target (AP1G, `docs/domains.md` §2.5).
 
     Attributes:
         value: V of the chosen target at the current pose.
@@ -382,7 +382,7 @@ def evaluate_goal(
         user_action: The user's twist ``u`` (6 values).
         goal: The goal.
         act_after_user: Evaluate the action gradient at the pose after the user action
-            (teleop) instead of at the current pose (collab), `domains.md` §2.5.
+            (teleop) instead of at the current pose (collab), `docs/domains.md` §2.5.
     """
     index, value, d, theta = select_target(position, quaternion, goal)
     q_t = goal.quaternions[index]
@@ -446,7 +446,7 @@ class GoalPredictor:
     def update(self, q_values: Sequence[float], values: Sequence[float]) -> None:
         """One belief step: ``log b ← log b − (Q − V)``, normalise, clip the max at 0.99.
 
-        Skipped entirely if any Q or V is nan (`domains.md` §2.6). Clip: if
+        Skipped entirely if any Q or V is nan (`docs/domains.md` §2.6). Clip: if
         ``b_max > 0.99`` every other goal gets ``(b_max − 0.99)/(N − 1)`` and ``b_max := 0.99``
         (done on the probabilities, then back to log space).
         """
@@ -475,7 +475,7 @@ class GoalPredictor:
 
 
 def user_bot(position: Sequence[float], target: Sequence[float], *, clip_3d: bool = False) -> Vec3:
-    """UserBot joystick command towards ``target`` (paper App. D.1; `domains.md` §2.7).
+    """UserBot joystick command towards ``target`` (paper App. D.1; `docs/domains.md` §2.7).
 
     ``v = 10·(target − p)``, capped at norm 0.25 (joystick units), with ``v_z = 0`` in the result.
     The released reference code drops z first and caps the planar norm (``clip_3d=False``, the
@@ -511,7 +511,7 @@ def user_command(
 
 
 def user_twist(command: Sequence[float]) -> Twist:
-    """Direct-teleop twist ``u = [0.2 v_x, 0.2 v_y, 0, 0, 0, 0]`` (mode 0, `domains.md` §2.7)."""
+    """Direct-teleop twist ``u = [0.2 v_x, 0.2 v_y, 0, 0, 0, 0]`` (mode 0, `docs/domains.md` §2.7)."""
     return (
         USER_TRANSLATION_WEIGHT * command[0],
         USER_TRANSLATION_WEIGHT * command[1],
@@ -528,7 +528,7 @@ def user_twist(command: Sequence[float]) -> Twist:
 def hindsight_twist(
     actions: Sequence[Sequence[float]], probs: Sequence[float], user_action: Sequence[float]
 ) -> Twist:
-    """``ξ = Σ_g b_g a_g / Σ_g b_g + u`` (hindsight optimisation, `domains.md` §3.3)."""
+    """``ξ = Σ_g b_g a_g / Σ_g b_g + u`` (hindsight optimisation, `docs/domains.md` §3.3)."""
     inv = 1.0 / sum(probs)
     o0, o1, o2, o3, o4, o5 = 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     for b, a in zip(probs, actions):

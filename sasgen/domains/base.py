@@ -8,7 +8,7 @@ surrogate learns (App. B) and a success/failure status.
 
 Domains are plain, picklable objects built from a :class:`~sasgen.config.DomainConfig`; any
 simulator state (PyBullet clients, loaded URDFs) is created lazily per process and never pickled,
-so the same object can be shipped to Dask workers (`ecosystem.md` §6).
+so the same object can be shipped to Dask workers (`docs/libraries.md` §6).
 """
 
 from __future__ import annotations
@@ -80,7 +80,7 @@ class ScenarioResult:
         objective: Raw objective for the final archive (e.g. time in seconds; ``100 - T`` for
             the high-team-performance variant, App. I).
         search_objective: Objective for the search (training) archive:
-            ``objective - reg_coeff * reg_cost`` (`search.md` §5, §7).
+            ``objective - reg_coeff * reg_cost`` (`docs/algorithms.md` §6.1, §7).
         measures: Final-archive measures, shape ``(final_measure_dim,)``.
         search_measures: Search-archive measures, shape ``(search_measure_dim,)`` (the final
             measures plus, for collaboration, the three "which region" measures, App. D.2).
@@ -137,11 +137,11 @@ class Domain(abc.ABC):
         solution_dim: Length of a raw solution θ.
         x0: Emitter start point (CMA-MAE, SAS, DSAS), shape ``(solution_dim,)``.
         sigma0: Initial step size of the CMA-ES based emitters.
-        objective_norm: N, the surrogate learns ``search_objective / N`` (`search.md` §6.2).
+        objective_norm: N, the surrogate learns ``search_objective / N`` (`docs/surrogate.md` §2.2).
         objective_range: ``(min, max)`` of the raw objective (for the normalized QD-score).
         final_archive: Layout of the final (ground-truth) archive.
         search_archive: Layout of the search (training / surrogate) archive.
-        downsample_dims: Downsample archive dims (surrogate algorithms, `search.md` §3c).
+        downsample_dims: Downsample archive dims (surrogate algorithms, `docs/algorithms.md` §4.4).
         occupancy_channels: Number of occupancy grids (1 teleop, 2 collaboration).
         measure_names: Names of the final-archive measures.
     """
@@ -211,7 +211,7 @@ class Domain(abc.ABC):
     def sample_uniform(self, rng: np.random.Generator, n: int) -> np.ndarray:
         """Uniform samples over the nominal scenario space, shape ``(n, solution_dim)``.
 
-        Used by random search and for the initial surrogate dataset (`search.md` §2.5, §3).
+        Used by random search and for the initial surrogate dataset (`docs/algorithms.md` §3.6, §4).
         """
 
     # ------------------------------------------------------------------ surrogate side
@@ -219,13 +219,13 @@ class Domain(abc.ABC):
     def surrogate_input(self, solutions):
         """Model input for a batch of raw solutions (torch or numpy, ``(B, solution_dim)``).
 
-        Collaboration zeroes the dead entries 0, 3, 6 (`search.md` §4); the default is identity.
+        Collaboration zeroes the dead entries 0, 3, 6 (`docs/algorithms.md` §5); the default is identity.
         """
         return solutions
 
     @abc.abstractmethod
     def surrogate_regularization(self, solutions):
-        """Analytic inner-loop penalty reg(θ) (`search.md` §7), differentiable in torch.
+        """Analytic inner-loop penalty reg(θ) (`docs/algorithms.md` §7), differentiable in torch.
 
         Args:
             solutions: ``torch.Tensor`` of shape ``(B, solution_dim)``.

@@ -1,6 +1,6 @@
 """Occupancy grids of trajectories, the targets of the occupancy network (paper App. B).
 
-Shared by teleoperation (`domains.md` §3.6, one robot grid) and collaboration (§4.10, human and
+Shared by teleoperation (`docs/domains.md` §3.6, one robot grid) and collaboration (§4.10, human and
 robot grids).
 """
 
@@ -21,7 +21,7 @@ def occupancy_grid(
     hi: Sequence[float],
     size: int = GRID_SIZE,
 ) -> np.ndarray:
-    """Normalised visit counts of 2-D samples on a ``size × size`` grid (`domains.md` §3.6).
+    """Normalised visit counts of 2-D samples on a ``size × size`` grid (`docs/domains.md` §3.6).
 
     Cell index per axis ``i = int(clip((size·(p − lo) + 1e-9) / (hi − lo), 0, size − 1))``
     (samples outside the box land in the border cells); ``grid[i_x, i_y] += 1`` per sample;

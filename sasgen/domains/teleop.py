@@ -1,4 +1,4 @@
-"""Shared control teleoperation domain (paper Sec. 5.1, App. D.1; `domains.md` §3).
+"""Shared control teleoperation domain (paper Sec. 5.1, App. D.1; `docs/domains.md` §3).
 
 A simulated joystick user drives the MICO end effector towards goal 0 along 7 waypoints (start,
 5 disturbed interior points, goal) while the robot assists with shared autonomy via hindsight
@@ -6,7 +6,7 @@ optimisation (or, in the App. G.1 variant, policy blending), believing the user 
 or goal 1. The scenario θ (9-D) holds both goal positions and the 5 waypoint disturbances; the
 objective is the time to reach the user's goal (10 s / 20 s when it never does).
 
-Everything is deterministic given θ (`domains.md` §6): the ``seed`` argument is ignored.
+Everything is deterministic given θ (`docs/domains.md` §6): the ``seed`` argument is ignored.
 """
 
 from __future__ import annotations
@@ -32,30 +32,30 @@ __all__ = [
     "regularization_cost",
 ]
 
-#: Clip box of θ (`domains.md` §3.1): two goals in region 0, five y-disturbances.
+#: Clip box of θ (`docs/domains.md` §3.1): two goals in region 0, five y-disturbances.
 GOAL_X = (0.52, 0.68)
 GOAL_Y = (-0.08, 0.18)
 DISTURBANCE = (-0.05, 0.05)
 SOLUTION_LOWER = np.array([GOAL_X[0], GOAL_Y[0]] * 2 + [DISTURBANCE[0]] * 5)
 SOLUTION_UPPER = np.array([GOAL_X[1], GOAL_Y[1]] * 2 + [DISTURBANCE[1]] * 5)
-#: Index groups whose violations are summed, then squared (`domains.md` §3.1).
+#: Index groups whose violations are summed, then squared (`docs/domains.md` §3.1).
 _REG_GROUPS = ((0, 2), (1, 3), (4, 5, 6, 7, 8))
 
-#: Occupancy bounding box of the robot EE (`domains.md` §3.6).
+#: Occupancy bounding box of the robot EE (`docs/domains.md` §3.6).
 OCCUPANCY_LO = (0.4, -0.1)
 OCCUPANCY_HI = (0.7, 0.2)
 
-#: Waypoint-advance threshold on the user command norm (`domains.md` §3.2).
+#: Waypoint-advance threshold on the user command norm (`docs/domains.md` §3.2).
 _WAYPOINT_MIN_COMMAND = 0.005
 
 
 def clip_solution(solution: np.ndarray) -> np.ndarray:
-    """Element-wise clip of θ to the nominal box (``clip_one_ws``, `domains.md` §3.1)."""
+    """Element-wise clip of θ to the nominal box (``clip_one_ws``, `docs/domains.md` §3.1)."""
     return np.clip(solution, SOLUTION_LOWER, SOLUTION_UPPER)
 
 
 def regularization_cost(solution: np.ndarray) -> float:
-    """Clip cost ``(Σ v(x_i))² + (Σ v(y_i))² + (Σ v(d_k))²`` (`domains.md` §3.1).
+    """Clip cost ``(Σ v(x_i))² + (Σ v(y_i))² + (Σ v(d_k))²`` (`docs/domains.md` §3.1).
 
     ``v(z) = max(0, lo − z, z − hi)``: violations are summed per group, then squared.
     """
@@ -66,7 +66,7 @@ def regularization_cost(solution: np.ndarray) -> float:
 
 
 class TeleopDomain(Domain):
-    """Shared control teleoperation (`domains.md` §3).
+    """Shared control teleoperation (`docs/domains.md` §3).
 
     Solution layout θ = ``[x_0, y_0, x_1, y_1, d_1, …, d_5]``: goal 0 (the user's goal), goal 1
     (the distractor), the y-offsets of the 5 interior waypoints. Measures: goal distance
@@ -112,7 +112,7 @@ class TeleopDomain(Domain):
     # ------------------------------------------------------------------ scenario
 
     def waypoints(self, clipped: np.ndarray) -> np.ndarray:
-        """User waypoints ``(num_waypoints + 2, 3)`` of a clipped θ (`domains.md` §3.2).
+        """User waypoints ``(num_waypoints + 2, 3)`` of a clipped θ (`docs/domains.md` §3.2).
 
         ``W = linspace(s, G, 7)`` from the start ``s`` (z = 0.795 in the paper's main config)
         to goal 0 ``G = (x_0, y_0, 0.96)``; ``W_k.y += d_k`` for the interior points. The z
@@ -189,7 +189,7 @@ class TeleopDomain(Domain):
     def _run_episode(
         self, goals: tuple[A.Goal, A.Goal], waypoints: np.ndarray, *, record: bool
     ) -> dict[str, Any]:
-        """The tick loop of `domains.md` §3.4 (``old_execute_policy``).
+        """The tick loop of `docs/domains.md` §3.4 (``old_execute_policy``).
 
         Per tick ``itr`` (t = itr·dt): (1) stop at max_time; (2) FK, record the start-of-tick
         EE; (3) user command towards the current waypoint and waypoint advance; (4) belief
@@ -288,7 +288,7 @@ class TeleopDomain(Domain):
     # ------------------------------------------------------------------ sampling / surrogate
 
     def sample_uniform(self, rng: np.random.Generator, n: int) -> np.ndarray:
-        """Uniform samples in the clip box, shape ``(n, 9)`` (`domains.md` §3.1)."""
+        """Uniform samples in the clip box, shape ``(n, 9)`` (`docs/domains.md` §3.1)."""
         return rng.uniform(SOLUTION_LOWER, SOLUTION_UPPER, size=(n, self.solution_dim))
 
     def surrogate_regularization(self, solutions):

@@ -1,5 +1,5 @@
 """Where scenarios are evaluated: in a child process, in process, or on Dask distributed
-(`ecosystem.md` §6).
+(`docs/libraries.md` §6).
 
 Algorithms only see :class:`Evaluator`; they never know where scenarios run. The factory
 :func:`build_evaluator` lives here, above the evaluators it builds.

@@ -1,4 +1,4 @@
-"""Evaluation on Dask distributed (`ecosystem.md` §6).
+"""Evaluation on Dask distributed (`docs/libraries.md` §6).
 
 With no address a ``LocalCluster`` is started (one single-threaded worker process per core, no
 dashboard unless asked); with ``address`` (``tcp://host:port``) or ``scheduler_file`` the

@@ -2,7 +2,7 @@
 
 It lives in an importable module (not ``__main__``) so Dask pickles it by reference and the
 per-process domain cache (PyBullet client, loaded URDF) survives between tasks
-(`ecosystem.md` §6, "big pitfall").
+(`docs/libraries.md` §6.2, "big pitfall").
 """
 
 from __future__ import annotations

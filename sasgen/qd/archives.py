@@ -1,4 +1,4 @@
-"""Archive construction and archive metrics (`search.md` §5, §8).
+"""Archive construction and archive metrics (`docs/algorithms.md` §6.1, §8).
 
 Two archives per run (the paper's two-archive scheme): the *search* archive (CMA-MAE soft
 archive, learning rate 0.1, threshold_min 0, regularized objective; 5-D for collaboration) that
@@ -49,7 +49,7 @@ def make_scheduler_archive(spec: ArchiveSpec, *, solution_dim: int, seed: int) -
 def archive_metrics(
     archive: GridArchive, *, prefix: str, objective_range: tuple[float, float]
 ) -> dict[str, float]:
-    """Namespaced archive metrics (`search.md` §8).
+    """Namespaced archive metrics (`docs/algorithms.md` §8).
 
     QD-score uses offset 0 (sum of objectives of the elites). ``qd_score_per_cell_range`` is
     the paper's normalized QD-score, QD / (cells * (max_obj - min_obj)), as its figures show it;

@@ -1,4 +1,4 @@
-"""Downsampling of a surrogate archive before real evaluation (`search.md` §3c).
+"""Downsampling of a surrogate archive before real evaluation (`docs/algorithms.md` §4.4).
 
 The surrogate archive's grid is split into blocks of ``scales = dims // downsample_dims``
 cells; from every block with at least one elite ONE elite is drawn uniformly at random. The

@@ -1,4 +1,4 @@
-"""Custom emitters not in pyribs 0.12 (`search.md` §11, item 1)."""
+"""Custom emitters not in pyribs 0.12 (`docs/libraries.md` §3.3 item 1)."""
 
 from __future__ import annotations
 
@@ -46,7 +46,7 @@ class RestartSafeEvolutionStrategyEmitter(EvolutionStrategyEmitter):
 class UniformRandomEmitter(EmitterBase):
     """Random search: every ``ask`` returns uniform samples of the nominal scenario space.
 
-    The sampler is the domain's ``sample_uniform`` (`search.md` §2.5), so the collaboration
+    The sampler is the domain's ``sample_uniform`` (`docs/algorithms.md` §3.6), so the collaboration
     domain can choose one region per object.
 
     Args:

@@ -1,7 +1,7 @@
 """Scenario repair: MIQP placement of square objects in rectangular regions (paper App. C).
 
 See :mod:`sasgen.repair.miqp` for the formulation and :mod:`sasgen.repair.regions` for the
-region helpers (including the two collaboration regions of `domains.md` §2.1).
+region helpers (including the two collaboration regions of `docs/domains.md` §2.1).
 """
 
 from sasgen.repair.miqp import (

@@ -2,7 +2,7 @@
 
 Objects are axis-aligned squares (half size ``a``, default ``0.025 + 1e-6``) whose *centres* must
 lie in one of their allowed rectangular regions and which must not overlap pairwise; the repaired
-configuration minimises the sum of squared displacements (`domains.md` §4.2, App. C eqs. 2-13).
+configuration minimises the sum of squared displacements (`docs/domains.md` §4.2, App. C eqs. 2-13).
 
 Formulation (one binary family per choice):
 
@@ -14,7 +14,7 @@ Formulation (one binary family per choice):
   ``formulation="paper"`` keeps them (for cross-checks).
 * One disjunction per *unordered* pair ``i < j`` with ``c_lt, c_rt, c_dn, c_up`` (eqs. 9-13); the
   reference encodes each unordered pair twice, which is redundant.
-* The objective is linear (SCIP objectives must be, `ecosystem.md` §5): ``min t`` subject to the
+* The objective is linear (SCIP objectives must be, `docs/libraries.md` §5): ``min t`` subject to the
   convex epigraph ``t ≥ Σ_i dx_i² + dy_i²`` with ``x_i − dx_i = x'_i``; only the right-hand sides
   of the latter change between solves, so one model per (object count, allowed mask) is built
   once and re-solved after ``freeTransform``.
@@ -317,7 +317,7 @@ class _Model:
 
 
 class MIQPRepair:
-    """MIQP scenario repair with SCIP (App. C, `domains.md` §4.2).
+    """MIQP scenario repair with SCIP (App. C, `docs/domains.md` §4.2).
 
     Not thread-safe; one instance per process/worker. Picklable (SCIP models are rebuilt
     lazily after unpickling).

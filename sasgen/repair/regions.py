@@ -1,9 +1,9 @@
-"""Axis-aligned rectangular placement regions (`domains.md` §2.1, §4.2, §5).
+"""Axis-aligned rectangular placement regions (`docs/domains.md` §2.1, §4.2, §5).
 
 A :class:`Rect` is a closed axis-aligned rectangle; a :class:`RegionSet` is an ordered tuple of
 them. The repair MIQP (:mod:`sasgen.repair.miqp`) constrains object *centres* to lie in one of
 the allowed rectangles; the surrogate-side regulariser of the collaboration domain uses the
-squared distance of a point to the nearest rectangle (`domains.md` §5).
+squared distance of a point to the nearest rectangle (`docs/domains.md` §5).
 """
 
 from __future__ import annotations
@@ -156,7 +156,7 @@ class RegionSet:
         return np.stack([r.sq_distance(points) for r in self.rects], axis=-1)
 
 def collab_regions(*, eps: float = REGION_EPS) -> RegionSet:
-    """The two collaboration goal regions of `domains.md` §2.1, half sizes shrunk by ``eps``.
+    """The two collaboration goal regions of `docs/domains.md` §2.1, half sizes shrunk by ``eps``.
 
     Region 0 = side table (x ∈ [0.52, 0.68], y ∈ [−0.08, 0.18]); region 1 = main table
     (x ∈ [0.138, 0.298], y ∈ [0.496, 0.756]); ``eps = 1e-6`` as in the MIQP (§4.2). Pass

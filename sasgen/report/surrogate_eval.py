@@ -1,4 +1,4 @@
-"""Surrogate accuracy on a dataset (`search.md` §9, paper Table 1, App. B.1).
+"""Surrogate accuracy on a dataset (`docs/surrogate.md` §6, paper Table 1, App. B.1).
 
 The test set of a pair (A, B) is the surrogate dataset of run A (inputs = the solutions as fed
 to the model, targets = ``[regularized objective / N, m1, m2]``), the model is the final

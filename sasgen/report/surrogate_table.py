@@ -1,4 +1,4 @@
-"""Cross-run surrogate errors, the paper's Table 1 procedure (App. B.1, `search.md` §9).
+"""Cross-run surrogate errors, the paper's Table 1 procedure (App. B.1, `docs/surrogate.md` §6).
 
     python -m sasgen.report.surrogate_table experiment=<name> [tracking_uri=...] [out=...]
 

@@ -1,4 +1,4 @@
-"""Deep surrogate model of SAS / DSAS (paper App. B; `search.md` §4, §6, §7).
+"""Deep surrogate model of SAS / DSAS (paper App. B; `docs/algorithms.md` §5, §7, `docs/surrogate.md`).
 
 - :class:`SurrogateDataset`: every successful real evaluation with its own occupancy grids.
 - :class:`SurrogateModel`: occupancy predictor + downstream predictor (or the MLP ablation),

@@ -1,4 +1,4 @@
-"""The surrogate's training data: every successful real evaluation (`search.md` §6.4).
+"""The surrogate's training data: every successful real evaluation (`docs/surrogate.md` §4).
 
 Each entry holds the model input (the raw solution after ``domain.surrogate_input``, i.e. with
 the dead collaboration entries zeroed), that scenario's OWN occupancy grids ``(C, 32, 32)`` and
@@ -7,7 +7,7 @@ normalized by ``N = domain.objective_norm`` and the two final-archive measures (
 workspace measures are never predicted). Nothing is ever subsampled or evicted.
 
 The reference implementation's metadata bug (every grid of an evaluation batch replaced by the
-batch's first grid, `search.md` §6.4) can be reproduced with ``reproduce_metadata_bug=True``.
+batch's first grid, `docs/surrogate.md` §4) can be reproduced with ``reproduce_metadata_bug=True``.
 """
 
 from __future__ import annotations
@@ -31,7 +31,7 @@ class SurrogateDataset:
         occupancy_channels: Occupancy grids per scenario (1 teleop, 2 collaboration). ``0`` is
             allowed for the MLP ablation (no grids stored).
         reproduce_metadata_bug: Replace all grids of one added batch by the batch's first grids,
-            like the reference implementation (`search.md` §6.4). Default: off (correct).
+            like the reference implementation (`docs/surrogate.md` §4). Default: off (correct).
     """
 
     def __init__(
@@ -167,7 +167,7 @@ class SurrogateDataset:
     # -------------------------------------------------------------------------------- persistence
 
     def state_dict(self) -> dict[str, Any]:
-        """Plain-numpy state for checkpoints (`search.md` §8, ``reload_em.pkl``)."""
+        """Plain-numpy state for checkpoints (`docs/algorithms.md` §8, ``reload_em.pkl``)."""
         inputs, grids, targets = self._arrays()
         return {
             "solution_dim": self.solution_dim,

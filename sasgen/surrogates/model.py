@@ -1,11 +1,11 @@
-"""The surrogate model: two-stage networks, their training and fast inference (`search.md` §6).
+"""The surrogate model: two-stage networks, their training and fast inference (`docs/surrogate.md`).
 
 :class:`SurrogateModel` owns the networks (:mod:`sasgen.surrogates.networks`), one optimizer per
-network (created once; warm start across outer iterations, `search.md` §6.3), the seeded torch
+network (created once; warm start across outer iterations, `docs/surrogate.md` §3), the seeded torch
 generator that shuffles the training batches, and a BatchNorm-folded inference copy
 (:class:`~sasgen.surrogates.fast_infer.FastSurrogateNet`) that is rebuilt after every training round.
 
-Training (`search.md` §6.3, App. B): the occupancy net for ``occ_epochs`` epochs with
+Training (`docs/surrogate.md` §3, App. B): the occupancy net for ``occ_epochs`` epochs with
 ``KLDivLoss(reduction="batchmean")`` against each scenario's true grids; then, with the occupancy
 net frozen (eval mode, no gradients), the downstream net for ``pred_epochs`` epochs with
 ``MSELoss`` on ``[objective / N, m1, m2]``, fed with the occupancy net's PREDICTED log-probabilities.
@@ -100,7 +100,7 @@ class SurrogateModel:
             architecture, then ``cfg``), which also checks it.
         device: ``"auto"`` | ``"cpu"`` | ``"cuda"``.
         seed: Seeds the weight initialization (without touching the global torch RNG) and the
-            batch-shuffling generator (the reference uses ``seed + 420``, `search.md` §6.3).
+            batch-shuffling generator (the reference uses ``seed + 420``, `docs/surrogate.md` §3).
     """
 
     def __init__(
@@ -286,7 +286,7 @@ class SurrogateModel:
     # -------------------------------------------------------------------------------- training
 
     def _batches(self, n: int) -> Iterator[torch.Tensor]:
-        """One epoch of shuffled index batches (DataLoader semantics, `search.md` §6.3)."""
+        """One epoch of shuffled index batches (DataLoader semantics, `docs/surrogate.md` §3)."""
         perm = torch.randperm(n, generator=self.generator).to(self.device)
         if n <= self.batch_size:
             yield perm  # smaller than one batch: one batch of all data
@@ -311,7 +311,7 @@ class SurrogateModel:
         return value
 
     def train(self, dataset: SurrogateDataset) -> dict[str, Any]:
-        """Trains on the WHOLE dataset (`search.md` §6.3); warm start unless configured off.
+        """Trains on the WHOLE dataset (`docs/surrogate.md` §3); warm start unless configured off.
 
         Args:
             dataset: All successful evaluations so far.
@@ -441,7 +441,7 @@ class SurrogateModel:
     # -------------------------------------------------------------------------------- state
 
     def state_dict(self, *, include_config: bool = True) -> dict[str, Any]:
-        """Networks, optimizers, generator state and counters (`search.md` §8 ``reload_em.pth``)."""
+        """Networks, optimizers, generator state and counters (`docs/algorithms.md` §8 ``reload_em.pth``)."""
         state: dict[str, Any] = {
             "kind": self.kind,
             "solution_dim": self.solution_dim,

@@ -1,6 +1,6 @@
 """Surrogate networks: occupancy predictor, downstream predictor and the MLP ablation.
 
-The paper's surrogate (App. B, Fig. 6) predicts in two stages (`search.md` §6.1, §6.2):
+The paper's surrogate (App. B, Fig. 6) predicts in two stages (`docs/surrogate.md` §2.1, §2.2):
 
 1. :class:`OccupancyNet` treats the solution θ as a ``1 x 1`` image with ``C_in = solution_dim``
    channels and expands it with transposed convolutions into ``C`` occupancy grids of
@@ -36,15 +36,15 @@ __all__ = [
 ]
 
 GRID_SIZE = 32
-"""Side length of the occupancy grids (`search.md` §6.4)."""
+"""Side length of the occupancy grids (`docs/surrogate.md` §4)."""
 
 NUM_OUTPUTS = 3
-"""Downstream outputs: ``[objective / N, m1, m2]`` (`search.md` §6.2)."""
+"""Downstream outputs: ``[objective / N, m1, m2]`` (`docs/surrogate.md` §2.2)."""
 
 def resolve_fusion(fusion: str, occupancy_channels: int) -> str:
     """Resolves the fusion style of :class:`PredictNet`.
 
-    ``"auto"`` picks the paper's choice per domain (`search.md` §6.2): one occupancy channel
+    ``"auto"`` picks the paper's choice per domain (`docs/surrogate.md` §2.2): one occupancy channel
     (teleoperation, ``SAPredictNet``) -> ``"early"``; two channels (collaboration,
     ``PredictNet``) -> ``"late"``.
 
@@ -72,7 +72,7 @@ def _mlp(widths: Sequence[int], in_dim: int) -> tuple[nn.Sequential, int]:
 
 
 class OccupancyNet(nn.Module):
-    """Deconvolutional occupancy predictor (`search.md` §6.1).
+    """Deconvolutional occupancy predictor (`docs/surrogate.md` §2.1).
 
     ``ConvT(d->32, k4, s1, p0)`` 1->4, ``ConvT(32->16, k4, s2, p1)`` 4->8,
     ``ConvT(16->8, k4, s2, p1)`` 8->16, ``ConvT(8->C, k4, s2, p1)`` 16->32, each followed by
@@ -125,7 +125,7 @@ class OccupancyNet(nn.Module):
 
 
 class PredictNet(nn.Module):
-    """Downstream predictor of ``[objective / N, m1, m2]`` (`search.md` §6.2).
+    """Downstream predictor of ``[objective / N, m1, m2]`` (`docs/surrogate.md` §2.2).
 
     Conv branch over the predicted LOG-occupancy: ``Conv(C->16)`` 32->16, ``Conv(16->32)`` 16->8,
     ``Conv(32->64)`` 8->4 (k4, s2, p1) and ``Conv(64->128, k4, s1, p0)`` 4->1, each with
@@ -215,7 +215,7 @@ class PredictNet(nn.Module):
 
 
 class MLPNet(nn.Module):
-    """No-occupancy ablation: θ -> ``[objective / N, m1, m2]`` (`search.md` §6.2, unused variant).
+    """No-occupancy ablation: θ -> ``[objective / N, m1, m2]`` (`docs/surrogate.md` §2.2, unused variant).
 
     The reference's ``occ_input=False`` network: θ -> 128 -> 256 -> 256 -> 256 -> 128
     (``Linear -> BN -> ReLU``) -> ``Linear(128, 3)``.

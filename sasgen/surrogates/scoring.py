@@ -1,4 +1,4 @@
-"""Surrogate scoring for the SAS / DSAS inner loop (`search.md` §4, §7).
+"""Surrogate scoring for the SAS / DSAS inner loop (`docs/algorithms.md` §5, §7).
 
 For a batch of RAW solutions θ (as asked from the emitters):
 
@@ -15,7 +15,7 @@ For a batch of RAW solutions θ (as asked from the emitters):
 
 Non-finite rows are never hidden: every result carries a boolean ``finite`` mask (objective,
 measures and, for the Jacobian variant, the Jacobian row all finite). The caller counts the
-``~finite`` rows and drops them (pyribs archives reject non-finite values, `search.md` §11).
+``~finite`` rows and drops them (pyribs archives reject non-finite values, `docs/libraries.md` §3).
 """
 
 from __future__ import annotations
@@ -46,7 +46,7 @@ class SurrogateScores(NamedTuple):
 
 
 class SurrogateJacobianScores(NamedTuple):
-    """Like :class:`SurrogateScores` plus the Jacobian (DSAS, `search.md` §4).
+    """Like :class:`SurrogateScores` plus the Jacobian (DSAS, `docs/algorithms.md` §5).
 
     Attributes:
         objective: ``(B,)`` float64.
@@ -78,7 +78,7 @@ class SurrogateScorer:
     Args:
         model: The surrogate (any device; the analytic terms run on CPU in float64).
         domain: Provides ``surrogate_input``, ``surrogate_regularization`` and
-            ``surrogate_extra_measures`` (torch, batch-row independent; `search.md` §7).
+            ``surrogate_extra_measures`` (torch, batch-row independent; `docs/algorithms.md` §7).
         reg_coeff: Coefficient of ``reg(θ)`` (1 in the paper's inner loop).
     """
 

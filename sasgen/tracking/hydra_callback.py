@@ -1,4 +1,4 @@
-"""One MLflow parent run per Hydra multirun (`ecosystem.md` §2.4).
+"""One MLflow parent run per Hydra multirun (`docs/libraries.md` §2.3).
 
 ``on_multirun_start`` creates a RUNNING parent run and exports its id in
 ``SASGEN_PARENT_RUN_ID`` (launcher workers spawned later inherit it) and writes it to

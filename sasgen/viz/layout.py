@@ -1,4 +1,4 @@
-"""World geometry shown by the replays (`domains.md` §2.1): tables, plates, placement regions.
+"""World geometry shown by the replays (`docs/domains.md` §2.1): tables, plates, placement regions.
 
 Purely visual: the simulation itself only uses the goal placement regions (repair / clipping) and
 the robot. Boxes are ``(centre (x, y, z), half extents (x, y, z))`` in the world frame.

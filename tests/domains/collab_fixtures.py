@@ -14,7 +14,7 @@ from support import domain_values
 
 from sasgen.config import DomainConfig
 
-#: Collaboration I (`domains.md` §4, `search.md` §1.2; conf/domain/collab1.yaml).
+#: Collaboration I (`docs/domains.md` §4, `docs/algorithms.md` §2.2; conf/domain/collab1.yaml).
 COLLAB1_VALUES: dict[str, Any] = domain_values("collab1")
 
 #: Collaboration II overrides (path length x total wait time).

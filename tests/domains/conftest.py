@@ -10,7 +10,7 @@ from support import domain_values
 
 from sasgen.config import DomainConfig
 
-#: Paper teleoperation settings (`domains.md` §3, the values of conf/domain/teleop.yaml).
+#: Paper teleoperation settings (`docs/domains.md` §3, the values of conf/domain/teleop.yaml).
 TELEOP_VALUES: dict[str, Any] = domain_values("teleop")
 
 #: Policy-blending overrides (App. G.1): 20 s limit.

@@ -1,4 +1,4 @@
-"""Tests of the shared-autonomy machinery (`domains.md` §2.4-§2.7, §3.3)."""
+"""Tests of the shared-autonomy machinery (`docs/domains.md` §2.4–§2.7, §3.3)."""
 
 from __future__ import annotations
 

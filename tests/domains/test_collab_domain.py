@@ -1,4 +1,4 @@
-"""Tests of the shared workspace collaboration domain (`domains.md` §4)."""
+"""Tests of the shared workspace collaboration domain (`docs/domains.md` §4)."""
 
 from __future__ import annotations
 
@@ -24,7 +24,7 @@ MECHANICS = np.array([0.0, 0.6, 0.15, 0.0, 0.6, -0.05, 0.0, 0.2, 0.7])
 #: works on it and has to wait (0.675 s).
 SAME_GOAL = np.array([0.0, 0.54, 0.094, 0.0, 0.624, 0.08, 0.0, 0.581, 0.179])
 #: Goals 0 and 1 in one MDP cell (x cell [0.5622, 0.6135] of width 1.9/37) but 5.01 cm apart,
-#: so the MIQP keeps them (`domains.md` §6 item 16).
+#: so the MIQP keeps them (`docs/domains.md` §6 item 16).
 SAME_CELL = np.array([0.0, 0.5624, 0.05, 0.0, 0.6125, 0.05, 0.0, 0.2, 0.6])
 
 
@@ -132,7 +132,7 @@ def test_recorded_trajectories(mechanics_run) -> None:
     assert tr["robot_ee"].shape == (n, 3) and tr["human"].shape == (n, 3)
     assert tr["goals"].shape == (3, 3) and np.all(tr["goals"][:, 2] == 0.96)
     np.testing.assert_allclose(tr["t"], DT * np.arange(1, n + 1))
-    # Start-of-tick recording: the first samples are the start poses (`domains.md` §2.2, §4.3).
+    # Start-of-tick recording: the first samples are the start poses (`docs/domains.md` §2.2, §4.3).
     np.testing.assert_allclose(tr["robot_ee"][0], [0.2829, -0.0539, 0.9819], atol=2e-4)
     np.testing.assert_allclose(tr["human"][0], HUMAN_START)
     for key in ("robot_state", "human_state", "human_goal", "robot_goal", "belief", "robot_q"):
@@ -240,7 +240,7 @@ def test_human_search_clip_and_penalty(human_domain) -> None:
     r = human_domain.evaluate(theta, seed=0)
     assert r.ok
     assert r.scenario[9] == 3.5 and r.scenario[10] == 0.5
-    # Reference double square (`domains.md` §4.2, §6 item 15): (dst² + dv²)².
+    # Reference double square (`docs/domains.md` §4.2, §6 item 15): (dst² + dv²)².
     assert r.reg_cost == pytest.approx((0.25 + 0.04) ** 2)
     single = make_domain(HUMAN_OVERRIDES, {"collab": {"human_penalty": "single"}})
     assert single.evaluate(theta, seed=0).reg_cost == pytest.approx(0.29)

@@ -1,4 +1,4 @@
-"""Tests of the soft-MDP human model (`domains.md` §4.4)."""
+"""Tests of the soft-MDP human model (`docs/domains.md` §4.4)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Tests of the MICO model and the twist → joint-velocity machinery (`domains.md` §2.2, §2.3)."""
+"""Tests of the MICO model and the twist → joint-velocity machinery (`docs/domains.md` §2.2, §2.3)."""
 
 from __future__ import annotations
 
@@ -155,7 +155,7 @@ def test_feasible_twist_is_tracked_exactly(arm):
 
 def test_start_configuration_is_near_a_wrist_singularity(arm):
     # At q0 (joint 5 = 0) J is ill-conditioned: a 4.5 cm/s twist already needs > vmax, which
-    # is why the first teleop ticks use the bounded solver (`domains.md` §2.3).
+    # is why the first teleop ticks use the bounded solver (`docs/domains.md` §2.3).
     xi = np.array([0.04, 0.02, 0.0, 0.0, 0.0, 0.0])
     assert np.abs(np.linalg.solve(arm.jacobian(), xi)).max() > 0.84
     sol = arm.twist_to_joint_velocity(xi)

@@ -1,4 +1,4 @@
-"""Tests of the shared control teleoperation domain (`domains.md` §3)."""
+"""Tests of the shared control teleoperation domain (`docs/domains.md` §3)."""
 
 from __future__ import annotations
 

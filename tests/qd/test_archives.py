@@ -1,4 +1,4 @@
-"""Archive construction and metrics (search.md §5, §8)."""
+"""Archive construction and metrics (docs/algorithms.md §6.1, §8)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Downsampling draws exactly one elite per occupied block (search.md §3c)."""
+"""Downsampling draws exactly one elite per occupied block (docs/algorithms.md §4.4)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Tests of the MIQP scenario repair (paper App. C, `domains.md` §4.2)."""
+"""Tests of the MIQP scenario repair (paper App. C, `docs/domains.md` §4.2)."""
 
 from __future__ import annotations
 
@@ -79,7 +79,7 @@ def test_out_of_region_goals_move_into_regions(repairer: MIQPRepair) -> None:
 
 
 def test_matches_exhaustive_enumeration(repairer: MIQPRepair) -> None:
-    """SCIP's optimum equals the 512-assignment enumeration of `domains.md` §4.2."""
+    """SCIP's optimum equals the 512-assignment enumeration of `docs/domains.md` §4.2."""
     for goals in _random_inputs(seed=3, n=16):
         res = repairer.repair(goals)
         ref, ref_cost = repair_by_enumeration(goals, regions=REGIONS)

@@ -37,7 +37,7 @@ def randomize_batchnorm(*modules: torch.nn.Module, seed: int = 0) -> None:
 
 
 class TeleopLikeDomain:
-    """Clip-penalty regularization (`search.md` §7), no extra measures, identity input."""
+    """Clip-penalty regularization (`docs/algorithms.md` §7), no extra measures, identity input."""
 
     solution_dim = 9
     occupancy_channels = 1

@@ -1,4 +1,4 @@
-"""SurrogateDataset (`search.md` §6.4)."""
+"""SurrogateDataset (`docs/surrogate.md` §4)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""SurrogateModel: training, determinism, divergence, checkpoints (`search.md` §6.3)."""
+"""SurrogateModel: training, determinism, divergence, checkpoints (`docs/surrogate.md` §3)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Networks and the fast inference path (`search.md` §6.1, §6.2)."""
+"""Networks and the fast inference path (`docs/surrogate.md` §2.1, §2.2)."""
 
 from __future__ import annotations
 

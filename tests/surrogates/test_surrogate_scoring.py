@@ -1,4 +1,4 @@
-"""SurrogateScorer: inner-loop values and batched Jacobians (`search.md` §4, §7)."""
+"""SurrogateScorer: inner-loop values and batched Jacobians (`docs/algorithms.md` §5, §7)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-# CMA-MAE: 8 EvolutionStrategyEmitters on the lr-0.1 search archive (search.md §2.3).
+# CMA-MAE: 8 EvolutionStrategyEmitters on the lr-0.1 search archive (docs/algorithms.md §3.4).
 defaults:
   - algo_schema
   - _self_

@@ -1,4 +1,4 @@
-# DSAS: surrogate + CMA-MAEGA inner loop with surrogate gradients (search.md §2.1, §3, §4).
+# DSAS: surrogate + CMA-MAEGA inner loop with surrogate gradients (docs/algorithms.md §3.2, §4, §5).
 defaults:
   - algo_schema
   - _self_

@@ -1,4 +1,4 @@
-# MAP-Elites: one pyribs GaussianEmitter on the soft search archive (search.md §2.4).
+# MAP-Elites: one pyribs GaussianEmitter on the soft search archive (docs/algorithms.md §3.5).
 # sigma, x0 and batch size depend on the domain (domain.map_elites).
 defaults:
   - algo_schema

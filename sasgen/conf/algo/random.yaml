@@ -1,4 +1,4 @@
-# Random search: uniform samples over the nominal scenario space (search.md §2.5).
+# Random search: uniform samples over the nominal scenario space (docs/algorithms.md §3.6).
 defaults:
   - algo_schema
   - _self_

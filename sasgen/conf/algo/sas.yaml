@@ -1,4 +1,4 @@
-# SAS: surrogate + CMA-MAE inner loop (search.md §2.2, §3, §4).
+# SAS: surrogate + CMA-MAE inner loop (docs/algorithms.md §3.3, §4, §5).
 defaults:
   - algo_schema
   - _self_

@@ -1,5 +1,5 @@
 # Shared workspace collaboration I: min goal distance x max wrong-goal probability
-# (domains.md §4, search.md §1.2). Solution: 3 x [dead, x_i, y_i].
+# (docs/domains.md §4, docs/algorithms.md §2.2). Solution: 3 x [dead, x_i, y_i].
 defaults:
   - domain_schema
   - _self_

@@ -1,4 +1,4 @@
-# Collaboration I with human-policy search (App. G.2, domains.md §4.11): 11-D solutions,
+# Collaboration I with human-policy search (App. G.2, docs/domains.md §4.11): 11-D solutions,
 # theta[9] = log10 inverse temperature, theta[10] = human speed coefficient.
 defaults:
   - collab1

@@ -1,4 +1,4 @@
-# Shared workspace collaboration II: robot path length x total wait time (domains.md §4.9).
+# Shared workspace collaboration II: robot path length x total wait time (docs/domains.md §4.9).
 defaults:
   - collab1
   - _self_

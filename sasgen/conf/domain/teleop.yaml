@@ -1,4 +1,4 @@
-# Shared control teleoperation (domains.md §3, search.md §1.1).
+# Shared control teleoperation (docs/domains.md §3, docs/algorithms.md §2.1).
 # Solution: [x0, y0 (user goal), x1, y1 (distractor), d1..d5 (waypoint y-offsets)].
 defaults:
   - domain_schema

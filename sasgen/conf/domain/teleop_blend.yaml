@@ -1,4 +1,4 @@
-# Teleoperation with policy blending (App. G.1, domains.md §3.3): 20 s limit.
+# Teleoperation with policy blending (App. G.1, docs/domains.md §3.3): 20 s limit.
 defaults:
   - teleop
   - _self_

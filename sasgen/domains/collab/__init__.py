@@ -1,4 +1,4 @@
-"""Shared workspace collaboration domain (`domains.md` §4, paper App. D.2, E, F.1).
+"""Shared workspace collaboration domain (`docs/domains.md` §4, paper App. D.2, E, F.1).
 
 .. autosummary::
 

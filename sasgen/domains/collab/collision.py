@@ -1,4 +1,4 @@
-"""Cheaper, exact self-collision schedule for the collaboration robot (`domains.md` §4.7, §7).
+"""Cheaper, exact self-collision schedule for the collaboration robot (`docs/domains.md` §4.7, §7).
 
 The replanning trigger checks robot self collision after every executed twist. A full check is
 one ``getClosestPoints`` per link pair of :data:`~sasgen.domains.robot.SELF_COLLISION_PAIRS`

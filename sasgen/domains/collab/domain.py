@@ -1,11 +1,11 @@
-"""Shared workspace collaboration domain (paper Sec. 5.1, App. D.2; `domains.md` §4).
+"""Shared workspace collaboration domain (paper Sec. 5.1, App. D.2; `docs/domains.md` §4).
 
 A human (soft-MDP hand, fixed goal order 0 → 1 → 2) and the MICO robot (goal-set shared
 autonomy) each work on all three goals, never on the same goal at once. θ places the goals
 (repaired by the MIQP into the two table regions); the objective is the completion time (100 s
 cap) or ``100 − T`` for the high-team-performance variant (App. I).
 
-Pipeline of :meth:`CollabDomain.simulate` (`domains.md` §1, §4.1, §4.2):
+Pipeline of :meth:`CollabDomain.simulate` (`docs/domains.md` §1, §4.1, §4.2):
 
 1. ``θ[0], θ[3], θ[6] := 0``; human search: clip θ[9] to [2.5, 3.5] and θ[10] to [0.5, 2] with
    a penalty (``noisy_human_repair``).
@@ -49,7 +49,7 @@ from sasgen.repair import MIQPRepair, collab_regions
 
 __all__ = ["OCCUPANCY_LO", "OCCUPANCY_HI", "CollabDomain"]
 
-#: Occupancy bounding box, the MDP grid bounds (`domains.md` §4.10).
+#: Occupancy bounding box, the MDP grid bounds (`docs/domains.md` §4.10).
 OCCUPANCY_LO = (0.1, -0.15)
 OCCUPANCY_HI = (2.0, 2.0)
 
@@ -134,7 +134,7 @@ class CollabDomain(Domain):
     # ------------------------------------------------------------------ real evaluations
 
     def simulate(self, solution: np.ndarray, *, seed: int, record: bool = False) -> ScenarioResult:
-        """Repairs and simulates one scenario (`domains.md` §4; see the module docstring).
+        """Repairs and simulates one scenario (`docs/domains.md` §4; see the module docstring).
 
         Args:
             solution: Raw θ, shape ``(solution_dim,)``.
@@ -264,13 +264,13 @@ class CollabDomain(Domain):
     def sample_uniform(self, rng: np.random.Generator, n: int) -> np.ndarray:
         """Random solutions, the region chosen per object (see :func:`scenario.sample_solutions`).
 
-        DEVIATION: the reference picks the region bounds per *coordinate* (`domains.md` §6
+        DEVIATION: the reference picks the region bounds per *coordinate* (`docs/domains.md` §6
         item 14); here per *object*, so samples are inside the nominal regions.
         """
         return S.sample_solutions(rng, n, solution_dim=self.solution_dim)
 
     def surrogate_input(self, solutions):
-        """Zeroes the dead entries 0, 3, 6 (torch or numpy), `search.md` §4."""
+        """Zeroes the dead entries 0, 3, 6 (torch or numpy), `docs/algorithms.md` §5."""
         return S.zero_dead(solutions)
 
     def surrogate_regularization(self, solutions):
@@ -281,5 +281,5 @@ class CollabDomain(Domain):
         return reg
 
     def surrogate_extra_measures(self, solutions):
-        """``scaled_x`` of the raw goal x per object, ``(B, 3)`` (`search.md` §1.2)."""
+        """``scaled_x`` of the raw goal x per object, ``(B, 3)`` (`docs/algorithms.md` §2.2)."""
         return S.scaled_x(solutions[:, list(S.GOAL_X_INDICES)])

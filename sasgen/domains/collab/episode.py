@@ -1,4 +1,4 @@
-"""The collaboration arbiter loop (AH ``execute_policy``; `domains.md` §4.8) in its exact order.
+"""The collaboration arbiter loop (AH ``execute_policy``; `docs/domains.md` §4.8) in its exact order.
 
 Per tick ``itr = 1, 2, …`` (dt = 0.025 s):
 
@@ -21,7 +21,7 @@ Per tick ``itr = 1, 2, …`` (dt = 0.025 s):
 11. ``max_wrong_goal_prob`` with the belief after step 6.
 12. Both done → time = itr·dt, stop.
 
-Documented reference behaviours reproduced here (`domains.md` §4.8, §6):
+Documented reference behaviours reproduced here (`docs/domains.md` §4.8, §6):
 
 * DEADLOCK → 100 s: ``robot_inference_on`` only becomes True on the human's "moving to goal"
   tick. If the robot finishes a non-final goal after the human was permitted on its last goal,
@@ -243,7 +243,7 @@ def run_episode(
     q_init: tuple[float, ...] = Q0,
     record: bool = False,
 ) -> EpisodeResult:
-    """Runs the arbiter loop of `domains.md` §4.8 until both agents are done or time is up.
+    """Runs the arbiter loop of `docs/domains.md` §4.8 until both agents are done or time is up.
 
     The steps of a tick are the module's helpers (``_human_step``, ``_robot_step``,
     ``_execute``, ``_end_of_tick``), looked up at call time, so a profiler can wrap them from

@@ -1,4 +1,4 @@
-"""The simulated human of the collaboration domain: motion and state machine (`domains.md` §4.5).
+"""The simulated human of the collaboration domain: motion and state machine (`docs/domains.md` §4.5).
 
 The human hand is a point at height 0.96 with the constant orientation ``R_goal``; it visits the
 goals in the fixed order 0 → 1 → 2, steering each tick to the next waypoint of the MDP policy
@@ -14,7 +14,7 @@ State machine (HSM; status per tick):
   else ``RESET`` (status ``RESETTING``).
 * ``RESET``: no fixed duration. Stays while ``reset_cond`` is True; the arbiter clears it with
   :meth:`stop_reset` on every tick in which the robot's ``can_move`` is False (documented
-  reference behaviour, `domains.md` §6 item 5: the human's reset length is governed by the
+  reference behaviour, `docs/domains.md` §6 item 5: the human's reset length is governed by the
   robot). The flag is *sticky*: cleared long before, the reset lasts one tick. Leaving reset:
   ``cur_goal += 1``, ``reset_cond := True``, status ``MOVING``.
 * ``DONE``: terminal.
@@ -39,7 +39,7 @@ __all__ = [
     "CollabHuman",
 ]
 
-#: Human start (x, y from ``start_human_pos``, z = morsel_height 0.96), `domains.md` §4.3.
+#: Human start (x, y from ``start_human_pos``, z = morsel_height 0.96), `docs/domains.md` §4.3.
 HUMAN_START: tuple[float, float, float] = (0.91, 0.05, 0.96)
 #: Human work duration in ticks (5 s at 40 Hz), §4.5.
 HUMAN_WORK_TICKS = 200
@@ -69,7 +69,7 @@ _ZERO = (0.0, 0.0, 0.0)
 
 
 class CollabHuman:
-    """Human motion + state machine (HSM, `domains.md` §4.5).
+    """Human motion + state machine (HSM, `docs/domains.md` §4.5).
 
     Args:
         mdp: Solved human MDP of the scenario's goals.
@@ -123,7 +123,7 @@ class CollabHuman:
         if state is HumanState.MOVE:
             p = self.position
             target = self.mdp.next_location(p, self.cur_goal, self.rng)
-            if self.clip_3d:  # the MDP target lies at the goal height (`domains.md` §4.5)
+            if self.clip_3d:  # the MDP target lies at the goal height (`docs/domains.md` §4.5)
                 target = (target[0], target[1], A.GOAL_Z)
             v = A.user_bot(p, target, clip_3d=self.clip_3d)
             if A.at_goal(p, self.quaternion, self.goals[self.cur_goal], A.QUAT_THRESHOLD_COLLAB):
@@ -152,7 +152,7 @@ class CollabHuman:
         return _ZERO, Status.NONE  # DONE
 
     def permit(self) -> None:
-        """The goal is free: start working (`domains.md` §4.8 step 3)."""
+        """The goal is free: start working (`docs/domains.md` §4.8 step 3)."""
         self.state = HumanState.WORK
         self._counter = 0
 

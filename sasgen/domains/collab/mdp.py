@@ -1,11 +1,11 @@
-"""Soft-MDP model of the collaboration human (`domains.md` §4.4, paper App. E.2.2).
+"""Soft-MDP model of the collaboration human (`docs/domains.md` §4.4, paper App. E.2.2).
 
 The human hand moves on a grid over the table; for every goal a softmax ("log-mean-exp") value
 iteration gives Q-values, and each tick the human steers to the centre of the next cell chosen by
 the argmax (deterministic, main experiments) or sampled from ``softmax(T·Q)`` (human-policy-search
 variant, §4.11).
 
-Reference behaviours kept on purpose (`domains.md` §6):
+Reference behaviours kept on purpose (`docs/domains.md` §6):
 
 * Grid dims are computed as ``floor((hi − lo) / cell)`` in floating point: ``[37, 42]`` rather
   than 38 × 43 (surprise 3).
@@ -56,7 +56,7 @@ EMPTY, OBSTACLE, GOAL, HUMAN = 0, 1, 2, 3
 
 @dataclasses.dataclass(frozen=True)
 class MDPParams:
-    """MDP constants (CSG / ServerScenarioConfig defaults, `domains.md` §4.3, §4.4).
+    """MDP constants (CSG / ServerScenarioConfig defaults, `docs/domains.md` §4.3, §4.4).
 
     Attributes:
         grid_lo: Lower corner of the grid (x, y).

@@ -1,6 +1,6 @@
 """Collaboration robot: goal-set policy with a human-goal belief, and its state machine.
 
-Policy (AP, AP1T, HAP, AAP; `domains.md` §4.6, paper App. E.1.2):
+Policy (AP, AP1T, HAP, AAP; `docs/domains.md` §4.6, paper App. E.1.2):
 
 * The belief over the human's goal is updated each tick from *human* values (the hand pose and
   its action ``u = 0.2·v``): for goal g with the hand's min-value target,
@@ -214,7 +214,7 @@ class CollabPolicy:
 
 
 class CollabRobot:
-    """Robot state machine (RSM, `domains.md` §4.7).
+    """Robot state machine (RSM, `docs/domains.md` §4.7).
 
     Args:
         policy: The robot policy.

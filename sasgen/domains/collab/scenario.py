@@ -1,6 +1,6 @@
 """Collaboration scenario parameters θ: layout, pre-processing, regulariser, sampling.
 
-Layout (`domains.md` §4.1, `search.md` §1.2): ``θ[3i]`` dead (forced to 0), ``θ[3i+1] = x_i``,
+Layout (`docs/domains.md` §4.1, `docs/algorithms.md` §2.2): ``θ[3i]`` dead (forced to 0), ``θ[3i+1] = x_i``,
 ``θ[3i+2] = y_i`` for the three goals (human visiting order 0 → 1 → 2); the human-policy-search
 variant appends ``θ[9] = log10`` of the softmax inverse temperature and ``θ[10]`` = human velocity
 coefficient (§4.11).
@@ -97,7 +97,7 @@ def human_penalty(dst: float, dv: float, *, reference: bool = True) -> float:
 
 
 def scaled_x(x: Any) -> Any:
-    """The "which region" extra measure of one goal x (`search.md` §1.2, `domains.md` §4.2).
+    """The "which region" extra measure of one goal x (`docs/algorithms.md` §2.2, `docs/domains.md` §4.2).
 
     ``x − 0.52`` if ``x ≥ 0.52`` (side table, ∈ [0, 0.16]); ``x − 0.298`` if ``x ≤ 0.298``
     (main table, ∈ [−0.16, 0]); otherwise x unchanged (clipped into the top bin by the archive).
@@ -154,7 +154,7 @@ def sample_solutions(
     Each goal picks one region uniformly, then x and y uniformly inside it. DEVIATION from the
     reference (``UniformRandomEmitter`` and ``get_initial_em_sols`` pick the bound set per
     *coordinate*, so x and y of a goal can come from different regions and many samples lie
-    outside both, `domains.md` §6 item 14): here the region is chosen per *object*, so every
+    outside both, `docs/domains.md` §6 item 14): here the region is chosen per *object*, so every
     sample is inside the nominal regions (the MIQP then only resolves overlaps). Dead entries
     are 0; human search samples θ[9] ∈ [2.5, 3.5] and θ[10] ∈ [0.5, 2] uniformly.
     """

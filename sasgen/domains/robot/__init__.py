@@ -1,4 +1,4 @@
-"""The Kinova MICO arm shared by both domains (`domains.md` §2.2, §2.3).
+"""The Kinova MICO arm shared by both domains (`docs/domains.md` §2.2, §2.3).
 
 .. autosummary::
 

@@ -1,13 +1,13 @@
 """Kinematic Kinova MICO arm on PyBullet: FK, Jacobian, twist → joint motion, self collision.
 
-The arm is driven purely kinematically (`domains.md` §0, §7): joint positions are written with
+The arm is driven purely kinematically (`docs/domains.md` §0, §7): joint positions are written with
 ``resetJointStatesMultiDof``, poses read with ``getLinkState``; there is no ``stepSimulation``.
 Every tick that the robot acts, a world-frame EE twist is turned into joint velocities by the
-box-bounded least-squares rule of `domains.md` §2.3 and integrated with ``dt = 0.025``.
+box-bounded least-squares rule of `docs/domains.md` §2.3 and integrated with ``dt = 0.025``.
 
 A :class:`MicoArm` owns one PyBullet DIRECT :class:`~pybullet_utils.bullet_client.BulletClient`,
 created lazily on first use in each process and never pickled, so domain objects holding an arm
-can be shipped to worker processes (`ecosystem.md` §4).
+can be shipped to worker processes (`docs/libraries.md` §4).
 """
 
 from __future__ import annotations
@@ -50,21 +50,21 @@ __all__ = [
 
 # ---------------------------------------------------------------------------------- constants
 
-#: Robot base translation, identity rotation (`domains.md` §2.2, ``start_robot_pos``).
+#: Robot base translation, identity rotation (`docs/domains.md` §2.2, ``start_robot_pos``).
 BASE_POSITION: tuple[float, float, float] = (0.409, 0.338, 0.795)
-#: Start configuration of every evaluation (`domains.md` §2.2, ``start_config``).
+#: Start configuration of every evaluation (`docs/domains.md` §2.2, ``start_config``).
 Q0: tuple[float, ...] = (-2.38, -0.43, -0.28, -0.75, 0.0, 3.55)
-#: Servo integration step, hard-coded in the simulated ``Mico.Servo`` (`domains.md` §2.3 step 6).
+#: Servo integration step, hard-coded in the simulated ``Mico.Servo`` (`docs/domains.md` §2.3 step 6).
 DT = 0.025
-#: Joint-limit tolerance of the velocity bounds (`domains.md` §2.3 step 3).
+#: Joint-limit tolerance of the velocity bounds (`docs/domains.md` §2.3 step 3).
 JOINT_LIMIT_TOLERANCE = 0.03
-#: Velocity scaling threshold (`domains.md` §2.3 step 5).
+#: Velocity scaling threshold (`docs/domains.md` §2.3 step 5).
 VELOCITY_SCALE = 0.95
 #: Joint-limit flag threshold on the achieved/desired translational ratio (§2.3 step 4).
 JOINT_LIMIT_RATIO = 0.6
-#: Position limits OpenRAVE gives circular (continuous) joints (`domains.md` §2.2).
+#: Position limits OpenRAVE gives circular (continuous) joints (`docs/domains.md` §2.2).
 CONTINUOUS_LIMIT = 1e4
-#: Clip margin of the integration (`domains.md` §2.3 step 6).
+#: Clip margin of the integration (`docs/domains.md` §2.3 step 6).
 _CLIP_EPS = 1e-8
 
 ARM_JOINT_NAMES: tuple[str, ...] = tuple(f"mico_joint_{i}" for i in range(1, 7))
@@ -80,7 +80,7 @@ BASE_LINK_NAME = "mico_link_base"
 #: * the 8 parent-child pairs (base-1, 1-2, 2-3, 3-4, 4-5, 5-hand, hand-finger 1,
 #:   hand-finger 2): they share a joint, so their primitives touch in every configuration
 #:   (OpenRAVE's "adjacent links");
-#: * finger 1 - finger 2 (disabled in ``mico.srdf``, `domains.md` §4.7);
+#: * finger 1 - finger 2 (disabled in ``mico.srdf``, `docs/domains.md` §4.7);
 #: * 13 pairs that cannot touch. Sampling 200 000 random configurations (joint 1 and 4-6 in
 #:   [-π, π], joints 2 and 3 inside their limits, fingers at 0 as in the simulation) gave a
 #:   minimum separation of at least 5 cm for each of them: link 3 against everything distal to
@@ -92,7 +92,7 @@ BASE_LINK_NAME = "mico_link_base"
 #: link 2: 2.8 cm, link 1 - link 5: 1.0 cm, link 2 - link 5: 2.3 cm), so they are kept as a
 #: safety margin for configurations the sampling missed. Neither q0 nor the rotated init
 #: (q0 with joint 1 - π) is in collision. This set approximates OpenRAVE's non-adjacent mesh
-#: pairs; replanning frequency may differ from the paper (`domains.md` §7, §9).
+#: pairs; replanning frequency may differ from the paper (`docs/domains.md` §7, §9).
 SELF_COLLISION_PAIRS: tuple[tuple[str, str], ...] = (
     ("mico_link_base", "mico_link_2"),
     ("mico_link_base", "mico_link_4"),
@@ -112,7 +112,7 @@ SELF_COLLISION_PAIRS: tuple[tuple[str, str], ...] = (
 
 
 def urdf_path() -> str:
-    """Filesystem path of the packaged ``mico.urdf`` (`domains.md` §2.2)."""
+    """Filesystem path of the packaged ``mico.urdf`` (`docs/domains.md` §2.2)."""
     return str(resources.files("sasgen.domains.robot").joinpath("mico.urdf"))
 
 
@@ -124,7 +124,7 @@ def bounded_lstsq(
 ) -> np.ndarray:
     """Box-bounded linear least squares ``argmin ½‖J x − ξ‖²`` s.t. ``lower ≤ x ≤ upper``.
 
-    Stands in for prpy's ``fmin_l_bfgs_b`` (`domains.md` §2.3 step 3: "an exact bounded
+    Stands in for prpy's ``fmin_l_bfgs_b`` (`docs/domains.md` §2.3 step 3: "an exact bounded
     least-squares solve is an acceptable substitute"). Active-set BVLS (Stark & Parker 1995)
     on the normal equations ``G = JᵀJ``, ``c = Jᵀξ``, started from the feasible point nearest
     0 with every variable free (here ``lower ≤ 0 ≤ upper``, so that is 0): each inner step
@@ -224,7 +224,7 @@ BoundedSolver = Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray], np.nd
 
 
 class TwistSolution(NamedTuple):
-    """Result of :meth:`MicoArm.twist_to_joint_velocity` (`domains.md` §2.3 steps 3-5).
+    """Result of :meth:`MicoArm.twist_to_joint_velocity` (`docs/domains.md` §2.3 steps 3-5).
 
     Attributes:
         qdot: ``(6,)`` joint velocities after the 0.95 velocity scaling.
@@ -243,7 +243,7 @@ class TwistSolution(NamedTuple):
 
 
 class MicoArm:
-    """A kinematic MICO arm in its own PyBullet DIRECT client (`domains.md` §2.2, §2.3, §7).
+    """A kinematic MICO arm in its own PyBullet DIRECT client (`docs/domains.md` §2.2, §2.3, §7).
 
     The arm state is the 6-vector of arm joint positions ``q`` (fingers stay at 0, never
     commanded, §2.2). PyBullet provides forward kinematics, the Jacobian and self collision;
@@ -399,7 +399,7 @@ class MicoArm:
         self._synced = False
 
     def teleport(self, q: Sequence[float]) -> None:
-        """Teleports the arm to ``q`` (collab resets and replanning flips, `domains.md` §4.7)."""
+        """Teleports the arm to ``q`` (collab resets and replanning flips, `docs/domains.md` §4.7)."""
         self.set_q(q)
 
     def _sync(self) -> None:
@@ -443,7 +443,7 @@ class MicoArm:
         """World-frame EE Jacobian ``(6, 6)``: linear rows stacked on angular rows.
 
         ``calculateJacobian`` at the EE origin over all movable joints (fingers at 0), keeping
-        the 6 arm columns (`domains.md` §2.3 step 2, §7). It matches OpenRAVE's
+        the 6 arm columns (`docs/domains.md` §2.3 step 2, §7). It matches OpenRAVE's
         ``CalculateJacobian`` / ``CalculateAngularVelocityJacobian`` (world frame; the base has
         identity orientation).
 
@@ -476,7 +476,7 @@ class MicoArm:
     # ------------------------------------------------------------------ twist execution
 
     def velocity_bounds(self, q: Sequence[float] | None = None) -> tuple[np.ndarray, np.ndarray]:
-        """Joint-velocity box of `domains.md` §2.3 step 3 at ``q`` (default: current).
+        """Joint-velocity box of `docs/domains.md` §2.3 step 3 at ``q`` (default: current).
 
         ``|q̇_i| ≤ vmax_i``; ``[0, vmax_i]`` when ``q_i ≤ qmin_i + 0.03``; ``[−vmax_i, 0]``
         when ``q_i ≥ qmax_i − 0.03``.
@@ -499,7 +499,7 @@ class MicoArm:
         return lower, upper
 
     def twist_to_joint_velocity(self, twist: Sequence[float]) -> TwistSolution:
-        """Joint velocities for a world-frame EE twist (`domains.md` §2.3 steps 2-5).
+        """Joint velocities for a world-frame EE twist (`docs/domains.md` §2.3 steps 2-5).
 
         Step 3: the exact solution of ``J q̇ = ξ`` (LAPACK ``dgesv``) when it lies inside the
         velocity box, otherwise :attr:`bounded_solver`. Step 4: the achieved twist
@@ -544,7 +544,7 @@ class MicoArm:
         return qd, achieved, bool(limit), bounded
 
     def integrate(self, qdot: Sequence[float]) -> None:
-        """``q ← clip(q + 0.025·q̇, qmin + 1e-8, qmax − 1e-8)`` (`domains.md` §2.3 step 6)."""
+        """``q ← clip(q + 0.025·q̇, qmin + 1e-8, qmax − 1e-8)`` (`docs/domains.md` §2.3 step 6)."""
         self._q = [
             min(max(q + DT * v, lo), hi)
             for q, v, lo, hi in zip(self._q, qdot, self._lo_clip, self._hi_clip)
@@ -563,7 +563,7 @@ class MicoArm:
         """True if any pair of :data:`SELF_COLLISION_PAIRS` touches at the current ``q``.
 
         One ``getClosestPoints(distance=0)`` per pair, stopping at the first contact. The
-        expensive call of the collaboration loop (`domains.md` §4.7, §7): ~30 µs per check
+        expensive call of the collaboration loop (`docs/domains.md` §4.7, §7): ~30 µs per check
         when collision free (14 pairs), versus ~1.4 ms for an unrestricted query.
         """
         self._sync()

@@ -3,15 +3,15 @@
   Kinova MICO 6-DoF arm with a 2-finger hand ("ADA"), for sasgen.
 
   Kinematics (joint origins, axes, position and velocity limits, finger joints, the fixed
-  end-effector frame) follow `domains.md` 2.2 (the ada_description mico.urdf used by the paper).
+  end-effector frame) follow `docs/domains.md` §2.2 (the ada_description mico.urdf used by the paper).
   Continuous joints 1, 4, 5, 6 carry no position limits; joints 2 and 3 use the URDF limits.
 
   Geometry: the original .dae meshes are replaced by simple primitives (capsules, cylinders,
   boxes) of plausible sizes, identical for visual and collision. Each primitive spans its link
   from the link frame towards the next joint; the only collision query ever made on it is robot
-  self collision between non-adjacent links (collaboration domain, `domains.md` 4.7). This is a
+  self collision between non-adjacent links (collaboration domain, `docs/domains.md` §4.7). This is a
   deliberate approximation: OpenRAVE's mesh-level self-collision cannot be reproduced exactly
-  (`domains.md` 7, 9).
+  (`docs/domains.md` §7, §9).
 -->
 <robot name="mico">
   <material name="carbon"><color rgba="0.25 0.25 0.28 1"/></material>
