@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import sys
 import textwrap
 from pathlib import Path
@@ -103,11 +104,46 @@ def experiment(cfg: DictConfig) -> float:
     return float(result.metrics.get("archive/qd_score", 0.0))
 
 
+def composition_error(argv: list[str]) -> str | None:
+    """Composes ``argv``'s overrides as Hydra will and returns one line naming what is wrong
+    (an unknown key, a bad choice of a group or an enum), or None when they compose.
+
+    Only for a single run without Hydra flags (``-m`` sweeps, ``--cfg`` and the like are left to
+    Hydra), and without ``hydra.*`` / ``hydra/*`` overrides, which compose with Hydra's config.
+    """
+    if any(a.startswith("-") for a in argv):
+        return None
+    overrides = [a for a in argv if not a.lstrip("+~").startswith(("hydra.", "hydra/"))]
+    from hydra import compose, initialize_config_dir
+
+    try:
+        with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
+            compose("config", overrides=overrides)
+    except Exception as exc:  # noqa: BLE001 - any composition failure is reported in one line
+        cause = exc.__cause__ or exc
+        key = getattr(cause, "full_key", None)
+        text = str(cause).strip().splitlines()[0] if str(cause).strip() else type(cause).__name__
+        missing = re.search(r"Could not find '([^']+)/([^']+)'", text)
+        if missing:
+            group, name = missing.groups()
+            return (f"invalid config: {group}: no choice {name!r}; choices: "
+                    f"{', '.join(_choices(group))}")
+        return f"invalid config: {key}: {text}" if key else f"invalid config: {text}"
+    return None
+
+
 def main() -> None:
     """The ``sasgen`` command: ``--help`` / ``-h`` print :func:`help_text`, all else goes to Hydra."""
-    if any(a in ("-h", "--help") for a in sys.argv[1:]):
+    argv = sys.argv[1:]
+    if any(a in ("-h", "--help") for a in argv):
         print(help_text())
         return
+    error = composition_error(argv)
+    if error is not None:
+        # The same one line and exit status as a bad value (validate), before Hydra's own
+        # multi-line message and before any output folder is made.
+        print(f"sasgen: error: {error}", file=sys.stderr)
+        sys.exit(2)
     experiment()
 
 

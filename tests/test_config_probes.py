@@ -69,6 +69,26 @@ def test_unknown_or_removed_keys_fail_at_composition(override):
         compose_config([override])
 
 
+@pytest.mark.parametrize("argv, line", [
+    (["algo=nosuch"], "invalid config: algo: no choice 'nosuch'; choices: cma_mae, dsas, "
+                      "map_elites, random, sas"),
+    (["algo.unknown_key=1"], "invalid config: algo.unknown_key: Key 'unknown_key' not in "
+                             "'AlgoConfig'"),
+    (["seed=abc"], "invalid config: seed: Value 'abc' of type 'str' could not be converted to "
+                   "Integer"),
+    (["device=tpu"], "invalid config: device: Invalid value 'tpu', expected one of "
+                     "[auto, cpu, cuda]"),
+])
+def test_composition_errors_are_one_line_naming_the_key(argv, line):
+    """What Hydra cannot compose (an unknown key or choice, a wrong type, a bad enum value) is
+    the same one line as a bad value: ``python -m sasgen`` exits 2 with it."""
+    from sasgen.__main__ import composition_error
+
+    assert composition_error(argv) == line
+    assert composition_error(["budget=600"]) is None
+    assert composition_error(["-m", "seed=1,2"]) is None  # sweeps: Hydra's own handling
+
+
 def test_scheduler_file_of_an_unreachable_cluster(tmp_path):
     sf = tmp_path / "s.json"
     sf.write_text(json.dumps({"address": "tcp://127.0.0.1:1"}))
@@ -98,8 +118,10 @@ def test_cli_prints_one_line_exits_2_and_creates_no_run(tmp_path):
         [sys.executable, "-m", "sasgen", "algo=dsas", "algo.grad_opt=foo", f"tracking.uri={uri}",
          f"hydra.run.dir={tmp_path / 'run'}"],
         cwd=ROOT, capture_output=True, text=True, timeout=300, env=env)
-    assert bad.returncode != 0 and "Traceback" not in bad.stderr
-    assert "algo.grad_opt" in bad.stderr and "gradient_ascent" in bad.stderr
+    assert bad.returncode == 2 and "Traceback" not in bad.stderr
+    assert bad.stderr.strip().splitlines() == [
+        "sasgen: error: invalid config: algo.grad_opt: Invalid value 'foo', expected one of "
+        "[gradient_ascent, adam]"]
     client = MlflowClient(tracking_uri=uri)
     assert all(not client.search_runs([e.experiment_id]) for e in client.search_experiments())
     assert not (tmp_path / "run" / "metrics.jsonl").exists()
