@@ -122,7 +122,7 @@ def _replay_local_record(sink: Sink, cfg: DictConfig, output_dir: Path, itr: int
 
 def _write_artifacts(algo: SearchAlgorithm, cfg: DictConfig, output_dir: Path) -> list[tuple[Path, str]]:
     """Writes the end-of-run artifacts and returns ``(path, artifact_dir)`` pairs."""
-    from sasgen.report.domain_info import objective_label_of
+    from sasgen.domains.labels import objective_label_of
     from sasgen.viz import save_archive_heatmap
 
     out: list[tuple[Path, str]] = []

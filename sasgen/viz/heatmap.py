@@ -27,7 +27,7 @@ def save_archive_heatmap(
         title: Figure title.
         measure_names: Axis labels.
         objective_name: Colour-bar label: what the objective is, with its unit
-            (:func:`sasgen.report.domain_info.objective_label` gives it per domain).
+            (:func:`sasgen.domains.labels.objective_label` gives it per domain).
         vmin: Lower end of the colour scale (default: the archive's minimum).
         vmax: Upper end of the colour scale (default: the archive's maximum).
     """
