@@ -42,9 +42,13 @@ def chromium() -> str:
             pytest.skip("Chromium is not installed and cannot be installed here (needs root and "
                         "apt-get): apt-get install chromium")
         env = dict(os.environ, DEBIAN_FRONTEND="noninteractive")
+        install = ["apt-get", "install", "-y", "-q", "chromium"]
         try:
-            subprocess.run(["apt-get", "install", "-y", "-q", "chromium"], check=True, env=env,
-                           capture_output=True, timeout=900)
+            if subprocess.run(install, env=env, capture_output=True, timeout=900).returncode:
+                # a fresh machine may have empty package lists
+                subprocess.run(["apt-get", "update", "-q"], check=True, env=env,
+                               capture_output=True, timeout=900)
+                subprocess.run(install, check=True, env=env, capture_output=True, timeout=900)
         except (subprocess.SubprocessError, OSError) as exc:
             pytest.skip(f"apt-get install chromium failed: {exc}")
         path = _find_chromium()
