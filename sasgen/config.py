@@ -124,6 +124,13 @@ class EvalKind(Choice):
     dask = "dask"
 
 
+class Isolation(Choice):
+    """Where ``eval=local`` runs scenarios (``eval.isolation``)."""
+
+    process = "process"  # one child process; a scenario that kills it is a counted failure
+    none = "none"  # this process; a segfault ends the run
+
+
 class Device(Choice):
     """Torch device of the surrogate (``device``): ``auto`` = CUDA when available."""
 
@@ -371,13 +378,6 @@ class SurrogateConfig:
     architecture: SurrogateArchitecture = dataclasses.field(default_factory=SurrogateArchitecture)
     training: SurrogateTraining = dataclasses.field(default_factory=SurrogateTraining)
     inference: SurrogateInference = dataclasses.field(default_factory=SurrogateInference)
-
-
-class Isolation(str, enum.Enum):
-    """Where ``eval=local`` runs scenarios (``eval.isolation``)."""
-
-    process = "process"  # one child process; a scenario that kills it is a counted failure
-    none = "none"  # this process; a segfault ends the run
 
 
 @dataclasses.dataclass

@@ -23,7 +23,6 @@ from sasgen.checkpoint import config_fingerprint, load_checkpoint, save_checkpoi
 from sasgen.config import AlgoKind, ConfigError, validate
 from sasgen.domains import Domain, build_domain
 from sasgen.eval import build_evaluator
-from sasgen.eval.base import with_progress
 from sasgen.threads import apply_threads, job_threads
 from sasgen.tracking import Progress, Sink, Tracker, build_sinks
 from sasgen.tracking.base import flatten
@@ -263,8 +262,7 @@ def run(
     previous_sigterm = _catch_sigterm()
     try:
         with progress.logging(), build_evaluator(cfg.eval, cfg.domain) as evaluator:
-            evaluator = with_progress(evaluator, progress.advance if progress.active else None,
-                                      chunk=int(cfg.eval.chunk_size))
+            evaluator.progress = progress.advance if progress.active else None
             while not algo.done:
                 metrics = algo.iterate(evaluator)
                 metrics["time/checkpoint_s"] = checkpoint_s

@@ -23,6 +23,7 @@ def build_evaluator(eval_cfg: Any, domain_cfg: Any) -> Evaluator:
             domain_cfg=domain_cfg,
             timeout_s=float(eval_cfg.timeout_s),
             isolation=eval_cfg.isolation,
+            chunk_size=int(eval_cfg.chunk_size),
         )
     if kind == "dask":
         from sasgen.eval.dask import DaskEvaluator

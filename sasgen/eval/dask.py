@@ -76,7 +76,6 @@ class DaskEvaluator(Evaluator):
         host: Interface the LocalCluster listens on (``127.0.0.1``: this machine only).
     """
 
-    reports_progress = True
 
     def __init__(
         self,

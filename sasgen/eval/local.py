@@ -61,6 +61,8 @@ class SerialEvaluator(Evaluator):
         isolation: ``"process"`` (default) or ``"none"``; see the module docstring.
         initializer: Called once in every child process before its first scenario (e.g. to
             register a patched or custom domain); only with ``isolation="process"``.
+        chunk_size: Scenarios per chunk (progress is reported per chunk; a crash re-runs only
+            its chunk one by one).
     """
 
     def __init__(
@@ -70,7 +72,11 @@ class SerialEvaluator(Evaluator):
         timeout_s: float = 0.0,
         isolation: Isolation | str = Isolation.process,
         initializer: Callable[[], None] | None = None,
+        chunk_size: int = 16,
     ) -> None:
+        if int(chunk_size) < 1:
+            raise ValueError(f"chunk_size must be >= 1, got {chunk_size}")
+        self._chunk = int(chunk_size)
         self._domain_cfg = domain_cfg_dict(domain_cfg)
         self._timeout_s = float(timeout_s)
         try:
@@ -111,6 +117,16 @@ class SerialEvaluator(Evaluator):
         self, solutions: np.ndarray, seeds: np.ndarray, *, record: bool = False
     ) -> list[ScenarioResult]:
         solutions, seeds = np.asarray(solutions), np.asarray(seeds)
+        results: list[ScenarioResult] = []
+        for i in range(0, len(solutions), self._chunk):
+            part = self._evaluate_chunk(solutions[i : i + self._chunk],
+                                        seeds[i : i + self._chunk], record)
+            results += part
+            self._report(len(part))
+        return results
+
+    def _evaluate_chunk(self, solutions: np.ndarray, seeds: np.ndarray,
+                        record: bool) -> list[ScenarioResult]:
         if self._isolation is Isolation.none:
             return evaluate_chunk(self._domain_cfg, solutions, seeds, record, self._timeout_s)
         try:
@@ -118,7 +134,7 @@ class SerialEvaluator(Evaluator):
         except BrokenProcessPool:
             self._discard_pool()
         log.warning(
-            "the evaluation process died during a batch of %d scenarios; re-running them one "
+            "the evaluation process died during a chunk of %d scenarios; re-running them one "
             "by one in a fresh process", len(solutions))
         results = []
         for solution, seed in zip(solutions, seeds):

@@ -1,7 +1,7 @@
 """One progress bar per run: evaluations done of the budget and the current QD-score.
 
 The bar advances as evaluations finish (:meth:`Progress.advance`, called by the evaluators
-through :func:`sasgen.eval.base.with_progress`), and log records written while it is shown go
+as each chunk of a batch completes, through ``Evaluator.progress``), and log records written while it is shown go
 above it (:meth:`Progress.logging`) instead of into it.
 """
 

@@ -12,7 +12,6 @@ import numpy as np
 import pytest
 from support import compose_config
 
-from sasgen.eval.base import ChunkedProgress, Evaluator, with_progress
 from sasgen.run import ITR_METRIC, _params, end_of_run_message, run
 from sasgen.tracking import MemorySink, Progress
 from sasgen.tracking.mlflow_sink import MlflowSink, ui_address
@@ -113,28 +112,6 @@ def test_end_of_run_message_without_tracking():
     assert text == "done: 5 evaluations (1 failed), QD-score 2.00, coverage 0.500\n  run folder: /r"
 
 
-class _Echo(Evaluator):
-    """Returns each solution's seed as its result (and counts the calls)."""
-
-    def __init__(self):
-        self.calls = []
-
-    def evaluate(self, solutions, seeds, *, record=False):
-        self.calls.append(len(solutions))
-        return [int(s) for s in seeds]
-
-
-def test_chunked_progress_reports_each_chunk_and_keeps_results():
-    inner, seen = _Echo(), []
-    ev = with_progress(inner, seen.append, chunk=4)
-    assert isinstance(ev, ChunkedProgress)
-    out = ev.evaluate(np.zeros((10, 2)), np.arange(10))
-    assert out == list(range(10)) and inner.calls == [4, 4, 2] and seen == [4, 4, 2]
-    assert with_progress(inner, None) is inner  # no bar: the evaluator is left alone
-    with pytest.raises(ValueError, match="chunk"):
-        ChunkedProgress(inner=inner, progress=seen.append, chunk=0)
-
-
 class _Tty(io.StringIO):
     def isatty(self):
         return True
@@ -185,7 +162,11 @@ def test_chunked_local_evaluation_gives_the_batch_results():
     seeds = np.arange(100, 105)
     whole = SerialEvaluator(domain_cfg=cfg).evaluate(sols, seeds)
     seen: list[int] = []
-    parts = with_progress(SerialEvaluator(domain_cfg=cfg), seen.append, chunk=2).evaluate(sols, seeds)
+    chunked = SerialEvaluator(domain_cfg=cfg, chunk_size=2)
+    chunked.progress = seen.append  # the run's progress bar
+    parts = chunked.evaluate(sols, seeds)
     assert seen == [2, 2, 1]
     assert [(r.ok, r.objective, tuple(r.measures)) for r in parts] == \
         [(r.ok, r.objective, tuple(r.measures)) for r in whole]
+    with pytest.raises(ValueError, match="chunk_size"):
+        SerialEvaluator(domain_cfg=cfg, chunk_size=0)
