@@ -62,8 +62,9 @@ def test_probe_fails_early_naming_its_key(overrides, key):
     assert f"invalid config: {key}:" in str(info.value)
 
 
+# (bad enum values: tests/test_config.py::test_bad_choices_fail_at_composition_naming_the_key)
 @pytest.mark.parametrize("override", ["tracking.heatmap_every=-1", "domain.teleop.user_command=z",
-                                      "algo.unknown_key=1", "device=tpu", "algo.ranker=best"])
+                                      "algo.unknown_key=1"])
 def test_unknown_or_removed_keys_fail_at_composition(override):
     with pytest.raises(ConfigCompositionException):
         compose_config([override])

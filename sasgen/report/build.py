@@ -57,7 +57,7 @@ from sasgen.report.tables import (
     surrogate_markdown,
 )
 
-__all__ = ["ReportOutcome", "build_report", "heatmap_panels"]
+__all__ = ["ReportOutcome", "build_report", "heatmap_panels", "heatmap_run_of"]
 
 log = logging.getLogger("sasgen.report")
 
@@ -88,7 +88,8 @@ class ReportOutcome:
     warnings: list[str] = dataclasses.field(default_factory=list)
 
 
-def _heatmap_run(group: Group, how: str):
+def heatmap_run_of(group: Group, how: str):
+    """The run whose archive stands for ``group`` in the heatmap grid (``heatmap_run``)."""
     if how == "first_seed":
         return group.runs[0]
     if how == "best":
@@ -103,7 +104,7 @@ def heatmap_panels(client, groups: Sequence[Group], infos: dict[str, DomainInfo]
     panels = []
     with tempfile.TemporaryDirectory(prefix="sasgen-report-") as tmp:
         for k, g in enumerate(groups):
-            run = _heatmap_run(g, how)
+            run = heatmap_run_of(g, how)
             info = infos[g.domain]
             if len(info.dims) != 2:
                 log.warning("skipping heatmap of %s/%s: %d-D archive", g.domain, g.label,

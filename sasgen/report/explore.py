@@ -51,8 +51,9 @@ from sasgen.report.explore_model import (
     scenario_params,
     select_cells,
 )
-from sasgen.report.replay import _goal_labels, _title, check_replay, pick_elite
+from sasgen.report.replay import check_replay, pick_elite, replay_title
 from sasgen.report.runs import DOMAIN_LABELS, client_for, download_artifact
+from sasgen.viz.layout import goal_labels_for
 
 __all__ = ["ExploreConfig", "ExploreOutcome", "build_explorer", "explore", "main",
            "render_scenario", "write_page"]
@@ -280,8 +281,8 @@ def build_explorer(
             if res.ok and res.trajectories:
                 jobs.append({
                     "trajectories": res.trajectories, "kind": kind,
-                    "title": _title(run_cfg, run["run_id"], e, domain.measure_names),
-                    "goal_labels": _goal_labels(kind, len(res.trajectories["goals"])),
+                    "title": replay_title(run_cfg, run["run_id"], e, domain.measure_names),
+                    "goal_labels": goal_labels_for(kind, len(res.trajectories["goals"])),
                     "gif": gif, "gif_title": f"{run['algo']}/{run['domain']} cell "
                                              f"{e.cell} obj {e.objective:.2f}"})
                 owners.append(e.index)

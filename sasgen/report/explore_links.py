@@ -75,9 +75,9 @@ def write_heatmap_index(
         tracking_uri: The tracking URI (see :func:`explorer_link`).
         scale: Colour scale of each heatmap, as in the grid.
     """
-    from sasgen.report.build import _heatmap_run
+    from sasgen.report.build import heatmap_run_of
 
-    shown = {(g.domain, g.label): _heatmap_run(g, how) for g in groups}
+    shown = {(g.domain, g.label): heatmap_run_of(g, how) for g in groups}
     domains = list(dict.fromkeys(p.domain for p in panels))
     labels = list(dict.fromkeys(p.label for p in panels))
     by_key = {(p.domain, p.label): p for p in panels}

@@ -41,6 +41,7 @@ from omegaconf import DictConfig, OmegaConf
 from sasgen.report.config import ReplayConfig, UsageError, run_command
 from sasgen.report.domain_info import EpisodeOutcome, episode_outcome, objective_label_of
 from sasgen.report.runs import client_for, download_artifact
+from sasgen.viz.layout import goal_labels_for
 
 __all__ = [
     "Elite",
@@ -50,6 +51,7 @@ __all__ = [
     "main",
     "pick_elite",
     "replay",
+    "replay_title",
 ]
 
 log = logging.getLogger("sasgen.report")
@@ -234,17 +236,12 @@ def check_replay(elite: Elite, result: Any) -> ReplayCheck:
     )
 
 
-def _title(cfg: DictConfig, run_id: str, elite: Elite, names: Sequence[str]) -> str:
+def replay_title(cfg: DictConfig, run_id: str, elite: Elite, names: Sequence[str]) -> str:
+    """The title of an elite's figures: run, pick, cell, objective with its unit, measures."""
     meas = ", ".join(f"{n} {v:.3g}" for n, v in zip(names, elite.measures))
     return (f"{cfg.algo.name} on {cfg.domain.name} (run {run_id[:8]}, seed {cfg.seed}) — "
             f"{elite.pick}: cell {elite.cell}, {objective_label_of(cfg.domain)} "
             f"{elite.objective:.3f}, {meas}")
-
-
-def _goal_labels(kind: str, n: int) -> list[str]:
-    from sasgen.viz.layout import goal_labels_for
-
-    return goal_labels_for(kind, n)
 
 
 def replay(cfg: DictConfig, *, client=None) -> ReplayOutcome:
@@ -278,10 +275,10 @@ def replay(cfg: DictConfig, *, client=None) -> ReplayOutcome:
     out.mkdir(parents=True, exist_ok=True)
     files: list[Path] = []
     used_joints = None
-    title = _title(run_cfg, run_id, elite, domain.measure_names)
+    title = replay_title(run_cfg, run_id, elite, domain.measure_names)
     if result.ok and result.trajectories:
         traj = result.trajectories
-        goal_labels = _goal_labels(kind, len(traj["goals"]))
+        goal_labels = goal_labels_for(kind, len(traj["goals"]))
         files.append(plot_topdown(traj, out / "topdown.png", kind=kind, title=title,
                                   goal_labels=goal_labels, outcome=outcome.text))
         if cfg.gif.enabled:
