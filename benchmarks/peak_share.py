@@ -1,6 +1,7 @@
 """Each surrogate pass as a share of this CPU's own GEMM peak, measured in the same run.
 
     python benchmarks/peak_share.py [--threads 1] [--domains teleop,collab1] [--rounds 5]
+                                    [--profile 8]
 
 The peak is a float32 GEMM (1024 x 1024 x 1024, ``torch.mm``) on ``--threads`` threads, timed
 first. Then, on the paper's surrogate (the real networks of ``conf/surrogate/occupancy.yaml``,
@@ -17,7 +18,15 @@ counted by ``torch.utils.flop_counter.FlopCounterMode`` on the project's own mod
   `docs/algorithms.md` §5); its share is its network FLOPs over its wall time, and the line
   also prints the iteration's time against the time of its network passes alone.
 
+Then ``data prep``: what a retrain at ``--prep-n`` samples spends before its first step (adding one
+outer iteration's 100 rows, concatenating the dataset, ``torch.as_tensor`` of inputs, grids and
+targets; `SurrogateModel.train`), against that retrain's optimizer steps (the preset's 10 epochs
+of batches of 64 per network, times the two training steps above): the ceiling of what keeping
+the dataset as tensors, or preparing it during the real evaluations, could save.
+
 Printed per pass: milliseconds, MFLOP, achieved GFLOP/s and the share of the GEMM peak.
+``--profile N`` adds, per pass, the N operators with the most self CPU time
+(``torch.profiler``, ``reps`` calls): where a pass that falls short of the peak spends its time.
 """
 
 from __future__ import annotations
@@ -62,6 +71,23 @@ def gemm_peak(rounds: int) -> float:
     a, b = torch.randn(1024, 1024), torch.randn(1024, 1024)
     t = best_time(lambda: torch.mm(a, b), rounds, 10)
     return 2 * 1024**3 / t / 1e9
+
+
+def profile_lines(fn, reps: int, top: int) -> list[str]:
+    """The ``top`` operators of ``reps`` calls of ``fn`` by self CPU time, as text lines:
+    self ms per call, share of the pass's self time, calls per pass."""
+    from torch.profiler import ProfilerActivity, profile
+
+    fn()
+    with profile(activities=[ProfilerActivity.CPU]) as prof:
+        for _ in range(reps):
+            fn()
+    events = [e for e in prof.key_averages() if e.self_cpu_time_total > 0]
+    total = sum(e.self_cpu_time_total for e in events) or 1.0
+    events.sort(key=lambda e: e.self_cpu_time_total, reverse=True)
+    return [f"{e.key[:40]:<40} {e.self_cpu_time_total / reps / 1e3:8.3f} ms "
+            f"{100 * e.self_cpu_time_total / total:5.1f}%  x{e.count / reps:g}"
+            for e in events[:top]]
 
 
 def passes(domain_name: str):
@@ -123,11 +149,37 @@ def passes(domain_name: str):
     return out, model
 
 
+def prep_seconds(domain_name: str, n: int, rounds: int) -> float:
+    """Seconds of a retrain's data preparation at ``n`` samples (see the module docstring)."""
+    from paper_scale import synthetic_dataset
+    from support import compose_config
+
+    from sasgen.domains import build_domain
+    from sasgen.surrogates import SurrogateDataset
+
+    domain = build_domain(compose_config([f"domain={domain_name}"]).domain)
+    rng = np.random.default_rng(1)
+    base, new = synthetic_dataset(domain, n - 100, rng), synthetic_dataset(domain, 100, rng)
+    best = float("inf")
+    for _ in range(rounds):
+        ds = SurrogateDataset.concatenate([base])
+        ds.inputs  # noqa: B018  (the previous retrain's cache)
+        t0 = time.perf_counter()
+        ds.add(new.inputs, new.grids, new.targets)
+        torch.as_tensor(ds.inputs), torch.as_tensor(ds.targets), torch.as_tensor(ds.grids)
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--domains", default="teleop,collab1")
     ap.add_argument("--rounds", type=int, default=5)
+    ap.add_argument("--prep-n", type=int, default=3000,
+                    help="dataset size of the data-prep line (default 3000)")
+    ap.add_argument("--profile", type=int, default=0, metavar="N",
+                    help="also print each pass's N operators with the most self CPU time")
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
     os.environ.setdefault("OMP_NUM_THREADS", str(args.threads))
@@ -140,6 +192,7 @@ def main() -> None:
         table, model = passes(name)
         print(f"\n{name}: {'pass':<16} {'ms':>8} {'MFLOP':>9} {'GFLOP/s':>8} {'of peak':>8}")
         net_s = 0.0
+        step_s = 0.0
         for pass_name, (fn, reps) in table.items():
             flops = flops_of(fn)
             t = best_time(fn, args.rounds, reps)
@@ -149,8 +202,18 @@ def main() -> None:
                 extra = f"   ({t / net_s:.2f}x its network passes)" if net_s else ""
             elif pass_name in ("forward 296", "jacobian 8"):
                 net_s += t
+            else:
+                step_s += t
             print(f"{'':<{len(name) + 2}}{pass_name:<16} {t * 1e3:8.2f} {flops / 1e6:9.1f} "
                   f"{rate:8.2f} {100 * rate / peak:7.1f}%{extra}")
+            if args.profile:
+                for line in profile_lines(fn, reps, args.profile):
+                    print(f"{'':<{len(name) + 6}}{line}")
+        prep = prep_seconds(name, args.prep_n, args.rounds)
+        steps = 10 * -(-args.prep_n // 64)
+        print(f"{'':<{len(name) + 2}}{'data prep':<16} {prep * 1e3:8.2f} ms at n={args.prep_n}: "
+              f"{100 * prep / (steps * step_s):.2f}% of that retrain's {steps} x 2 steps "
+              f"({steps * step_s:.1f} s)")
 
 
 if __name__ == "__main__":
