@@ -2,6 +2,7 @@
 
     python benchmarks/peak_share.py [--threads 1] [--domains teleop,collab1] [--rounds 5]
                                     [--profile 8]
+    python benchmarks/peak_share.py --compare-threads 1,2   # one run, thread counts alternating
 
 The peak is a float32 GEMM (1024 x 1024 x 1024, ``torch.mm``) on ``--threads`` threads, timed
 first. Then, on the paper's surrogate (the real networks of ``conf/surrogate/occupancy.yaml``,
@@ -23,6 +24,11 @@ outer iteration's 100 rows, concatenating the dataset, ``torch.as_tensor`` of in
 targets; `SurrogateModel.train`), against that retrain's optimizer steps (the preset's 10 epochs
 of batches of 64 per network, times the two training steps above): the ceiling of what keeping
 the dataset as tensors, or preparing it during the real evaluations, could save.
+
+``--compare-threads 1,2`` instead times every pass (and the GEMM) at each thread count in
+alternating rounds of one run (``torch.set_num_threads`` before each round; best round per
+count), so the speed-up of a second core comes out as a same-run ratio on a VM whose speed
+drifts: does a job alone gain from both cores in training and in the inner loop?
 
 Printed per pass: milliseconds, MFLOP, achieved GFLOP/s and the share of the GEMM peak.
 ``--profile N`` adds, per pass, the N operators with the most self CPU time
@@ -171,6 +177,41 @@ def prep_seconds(domain_name: str, n: int, rounds: int) -> float:
     return best
 
 
+def alternating_best(fn, counts: list[int], rounds: int, reps: int) -> dict[int, float]:
+    """Best seconds per call of ``fn`` at each thread count, the counts alternating per round."""
+    best = {c: float("inf") for c in counts}
+    for c in counts:  # warm every count's pools first
+        torch.set_num_threads(c)
+        fn()
+    for _ in range(rounds):
+        for c in counts:
+            torch.set_num_threads(c)
+            t0 = time.perf_counter()
+            for _ in range(reps):
+                fn()
+            best[c] = min(best[c], (time.perf_counter() - t0) / reps)
+    return best
+
+
+def compare_threads(domains: list[str], counts: list[int], rounds: int) -> None:
+    """Prints every pass's best time per thread count and the speed-up over the first count."""
+    a, b = torch.randn(1024, 1024), torch.randn(1024, 1024)
+    head = " ".join(f"{f'{c}t ms':>9}" for c in counts)
+    gains = " ".join(f"{f'x{c}t':>6}" for c in counts[1:])
+    gemm = alternating_best(lambda: torch.mm(a, b), counts, rounds, 10)
+    print(f"{cpu_model()}, {os.cpu_count()} logical CPUs, torch {torch.__version__}; "
+          f"thread counts {counts} alternating, best of {rounds} rounds")
+    print(f"{'GEMM 1024^3':<24} {' '.join(f'{gemm[c] * 1e3:9.2f}' for c in counts)} "
+          f"{' '.join(f'{gemm[counts[0]] / gemm[c]:6.2f}' for c in counts[1:])}")
+    for name in domains:
+        table, _ = passes(name)
+        print(f"\n{name + ':':<9}{'pass':<15} {head} {gains}")
+        for pass_name, (fn, reps) in table.items():
+            best = alternating_best(fn, counts, rounds, reps)
+            print(f"{'':<9}{pass_name:<15} {' '.join(f'{best[c] * 1e3:9.2f}' for c in counts)} "
+                  f"{' '.join(f'{best[counts[0]] / best[c]:6.2f}' for c in counts[1:])}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--threads", type=int, default=1)
@@ -180,10 +221,16 @@ def main() -> None:
                     help="dataset size of the data-prep line (default 3000)")
     ap.add_argument("--profile", type=int, default=0, metavar="N",
                     help="also print each pass's N operators with the most self CPU time")
+    ap.add_argument("--compare-threads", default="", metavar="1,2",
+                    help="time every pass at these thread counts, alternating, in one run")
     args = ap.parse_args()
+    warnings.filterwarnings("ignore", message=".*was empty before adding solutions.*")
+    if args.compare_threads:
+        counts = [int(c) for c in args.compare_threads.split(",")]
+        compare_threads(args.domains.split(","), counts, args.rounds)
+        return
     torch.set_num_threads(args.threads)
     os.environ.setdefault("OMP_NUM_THREADS", str(args.threads))
-    warnings.filterwarnings("ignore", message=".*was empty before adding solutions.*")
     peak = gemm_peak(args.rounds)
     print(f"{cpu_model()}, {os.cpu_count()} logical CPUs, torch {torch.__version__}, "
           f"{torch.get_num_threads()} thread(s)")
