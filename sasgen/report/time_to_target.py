@@ -66,8 +66,10 @@ __all__ = [
     "RunHistory",
     "Target",
     "TargetSpec",
+    "break_even",
     "check_references",
     "collect_histories",
+    "crossing_index",
     "crossings_frame",
     "first_crossing",
     "history_from_metrics",
@@ -89,6 +91,9 @@ log = logging.getLogger("sasgen.report")
 QD_KEY = "archive/qd_score"
 EVALS_KEY = "evals/total"
 TIME_KEY = "time/total_s"
+#: Seconds of an outer iteration spent in real evaluations (summed into a run's evaluation
+#: clock for the break-even evaluation cost).
+EVAL_TIME_KEY = "time/eval_s"
 #: Run tags of the machine a run's times were measured on (``sasgen.run.machine_tags``); runs
 #: from before they were tagged show the machine as not recorded.
 CPU_MODEL_TAG = "sasgen.cpu_model"
@@ -288,28 +293,41 @@ class RunHistory:
         qd: ``(k,)`` final-archive QD-scores (``archive/qd_score``).
         seconds: ``(k,)`` the run's clock (``time/total_s``; 0 at an unlogged step with 0
             evaluations, nan at any other unlogged step).
+        eval_seconds: ``(k,)`` the part of ``seconds`` spent in real evaluations (the running
+            sum of ``time/eval_s``; same fill rule), or None when the run logged none.
     """
 
     run_id: str
     evals: np.ndarray
     qd: np.ndarray
     seconds: np.ndarray
+    eval_seconds: np.ndarray | None = None
 
 
 def history_from_metrics(*, run_id: str, qd: Mapping[int, float], evals: Mapping[int, float],
-                         seconds: Mapping[int, float]) -> RunHistory:
-    """Aligns three ``{step: value}`` histories on the steps of ``qd`` (see :class:`RunHistory`).
+                         seconds: Mapping[int, float],
+                         eval_seconds: Mapping[int, float] | None = None) -> RunHistory:
+    """Aligns the ``{step: value}`` histories on the steps of ``qd`` (see :class:`RunHistory`).
 
     A run with no ``evals/total`` history uses the step as its evaluation count (as
-    :func:`sasgen.report.curves.collect_curves` does).
+    :func:`sasgen.report.curves.collect_curves` does). ``eval_seconds`` holds each outer
+    iteration's ``time/eval_s``; the history keeps their running sum.
     """
     steps = sorted(qd)
     ev = np.array([float(evals[s]) if s in evals else (float(s) if not evals else math.nan)
                    for s in steps], dtype=np.float64)
-    sec = np.array([float(seconds[s]) if s in seconds else (0.0 if ev[i] == 0 else math.nan)
-                    for i, s in enumerate(steps)], dtype=np.float64)
+
+    def aligned(values: Mapping[int, float]) -> np.ndarray:
+        return np.array([float(values[s]) if s in values else (0.0 if ev[i] == 0 else math.nan)
+                         for i, s in enumerate(steps)], dtype=np.float64)
+
+    spent = None
+    if eval_seconds:
+        keys = sorted(eval_seconds)
+        running = dict(zip(keys, np.cumsum([float(eval_seconds[k]) for k in keys])))
+        spent = aligned(running)
     return RunHistory(run_id=run_id, evals=ev, qd=np.array([float(qd[s]) for s in steps]),
-                      seconds=sec)
+                      seconds=aligned(seconds), eval_seconds=spent)
 
 
 def collect_histories(client, groups: Sequence[Group]) -> dict[str, RunHistory]:
@@ -322,7 +340,8 @@ def collect_histories(client, groups: Sequence[Group]) -> dict[str, RunHistory]:
                 log.warning("run %s has no %s history: no seconds to target", r.run_id, TIME_KEY)
             out[r.run_id] = history_from_metrics(
                 run_id=r.run_id, qd=metric_history(client, r.run_id, QD_KEY),
-                evals=metric_history(client, r.run_id, EVALS_KEY), seconds=seconds)
+                evals=metric_history(client, r.run_id, EVALS_KEY), seconds=seconds,
+                eval_seconds=metric_history(client, r.run_id, EVAL_TIME_KEY))
     return out
 
 # ---------------------------------------------------------------------------------- crossings
@@ -342,20 +361,26 @@ def first_crossing(*, evals: np.ndarray, qd: np.ndarray, seconds: np.ndarray,
         ``(evaluations, seconds)``; ``(nan, nan)`` when no point reaches the target (or the
         target is nan). No interpolation between logged points.
     """
-    qd = np.asarray(qd, dtype=np.float64)
-    if not math.isfinite(target):
+    i = crossing_index(qd, target)
+    if i is None:
         return math.nan, math.nan
-    hit = np.flatnonzero(np.isfinite(qd) & (qd >= target))
-    if not hit.size:
-        return math.nan, math.nan
-    i = int(hit[0])
     return float(np.asarray(evals, dtype=np.float64)[i]), \
         float(np.asarray(seconds, dtype=np.float64)[i])
 
 
+def crossing_index(qd: np.ndarray, target: float) -> int | None:
+    """Index of the first logged point whose QD-score is ≥ ``target`` (None: none, or nan)."""
+    qd = np.asarray(qd, dtype=np.float64)
+    if not math.isfinite(target):
+        return None
+    hit = np.flatnonzero(np.isfinite(qd) & (qd >= target))
+    return int(hit[0]) if hit.size else None
+
+
 def crossings_frame(targets: Sequence[Target], *, groups: Sequence[Group],
                     histories: Mapping[str, RunHistory]) -> pd.DataFrame:
-    """One row per (target, run): ``reached``, ``evals``, ``seconds`` and the run's machine
+    """One row per (target, run): ``reached``, ``evals``, ``seconds``, ``eval_seconds`` (the
+    part of ``seconds`` spent in real evaluations; nan where not logged) and the run's machine
     tags (empty where the run carries none)."""
     rows = []
     for t in targets:
@@ -364,46 +389,101 @@ def crossings_frame(targets: Sequence[Target], *, groups: Sequence[Group],
                 h = histories[r.run_id]
                 ev, sec = first_crossing(evals=h.evals, qd=h.qd, seconds=h.seconds,
                                          target=t.value)
+                i = crossing_index(h.qd, t.value)
+                spent = (float(h.eval_seconds[i]) if i is not None and h.eval_seconds is not None
+                         else math.nan)
                 rows.append({
                     "domain": t.domain, "target": t.spec.text, "target_value": t.value,
                     "label": g.label, "algo": g.algo, "seed": r.seed, "run_id": r.run_id,
                     "reached": bool(math.isfinite(ev)), "evals": ev, "seconds": sec,
+                    "eval_seconds": spent,
                     "final_qd": r.final(QD_KEY), "host": r.tags.get("sasgen.host", ""),
                     "threads": r.tags.get("threads", ""),
                     "cpu_model": r.tags.get(CPU_MODEL_TAG, ""),
                     "cpu_count": r.tags.get(CPU_COUNT_TAG, ""),
                 })
     cols = ["domain", "target", "target_value", "label", "algo", "seed", "run_id", "reached",
-            "evals", "seconds", "final_qd", "host", "threads", "cpu_model", "cpu_count"]
+            "evals", "seconds", "eval_seconds", "final_qd", "host", "threads", "cpu_model", "cpu_count"]
     return pd.DataFrame(rows, columns=cols)
 
 
 _TABLE_COLS = ["domain", "target", "target_value", "target_definition", "label", "algo",
                "budget", "n_reached", "n_total", "evals_mean", "evals_se", "seconds_mean",
-               "seconds_se", "seconds_n"]
+               "seconds_se", "seconds_n", "eval_cost_s", "other_seconds_mean", "break_even_s",
+               "break_even"]
+
+
+def break_even(*, evals: float, other: float, ref_evals: float, ref_other: float
+               ) -> tuple[float, str]:
+    """The cost of one real evaluation at which a group reaches the target as soon as the
+    reference group does.
+
+    With ``e`` evaluations and ``o`` seconds outside the real evaluations (surrogate training,
+    inner loop, emitters) to target, a group's time to target at ``c`` seconds per evaluation is
+    ``o + e c`` (``o`` does not depend on the simulator). The group is sooner than the reference
+    when ``(e_ref - e) c > o - o_ref``.
+
+    Returns:
+        ``(c*, kind)``: kind ``above`` (sooner when an evaluation costs more than c*),
+        ``below`` (sooner when it costs less than c*), ``always`` or ``never`` (c* nan), or
+        ``""`` with nan inputs.
+    """
+    if not all(math.isfinite(v) for v in (evals, other, ref_evals, ref_other)):
+        return math.nan, ""
+    gap, extra = ref_evals - evals, other - ref_other
+    if gap == 0:
+        return math.nan, "always" if extra < 0 else "never"
+    c = extra / gap
+    if gap > 0:
+        return (c, "above") if c > 0 else (math.nan, "always")
+    return (c, "below") if c > 0 else (math.nan, "never")
 
 
 def time_to_target_table(targets: Sequence[Target], *, groups: Sequence[Group],
                          histories: Mapping[str, RunHistory]) -> pd.DataFrame:
     """One row per (domain, target, group): n reached / n total and mean ± SE of the
     evaluations and seconds to target over the runs that reached it (``seconds_n``: those of
-    them with a logged time). Means are nan where no run reached it."""
+    them with a logged time). Means are nan where no run reached it.
+
+    Where the target names a reference group (``cma_mae``, ``cma_mae@3000``), each other group
+    also gets its break-even evaluation cost against it (:func:`break_even` on the group means
+    of the evaluations and of the seconds outside real evaluations): the simulator speed at
+    which the two would reach the target at the same time. ``eval_cost_s`` is the measured
+    seconds per real evaluation of the group's runs up to the target."""
     runs = crossings_frame(targets, groups=groups, histories=histories)
     rows = []
     for t in targets:
+        ref = (reference_group(str(t.spec.reference), [g for g in groups if g.domain == t.domain])
+               if t.spec.value is None else None)
         for g in (g for g in groups if g.domain == t.domain):
             mine = runs[(runs["domain"] == t.domain) & (runs["target"] == t.spec.text)
                         & (runs["label"] == g.label)]
             reached = mine[mine["reached"]]
             ev_m, ev_se, _ = mean_se(reached["evals"].to_numpy())
             s_m, s_se, s_n = mean_se(reached["seconds"].to_numpy())
+            timed = reached[np.isfinite(reached["eval_seconds"].to_numpy(dtype=np.float64))
+                            & np.isfinite(reached["seconds"].to_numpy(dtype=np.float64))]
+            cost = (float(timed["eval_seconds"].sum() / timed["evals"].sum())
+                    if len(timed) and timed["evals"].sum() > 0 else math.nan)
+            other = (float((timed["seconds"] - timed["eval_seconds"]).mean())
+                     if len(timed) else math.nan)
             rows.append({
                 "domain": t.domain, "target": t.spec.text, "target_value": t.value,
                 "target_definition": t.definition, "label": g.label, "algo": g.algo,
                 "budget": budget_text(g), "n_reached": len(reached), "n_total": len(g.runs),
                 "evals_mean": ev_m, "evals_se": ev_se, "seconds_mean": s_m, "seconds_se": s_se,
-                "seconds_n": s_n,
+                "seconds_n": s_n, "eval_cost_s": cost, "other_seconds_mean": other,
+                "break_even_s": math.nan,
+                "break_even": "" if ref is None else ("reference" if g is ref else ""),
             })
+        if ref is not None:
+            base = next(r for r in rows if r["domain"] == t.domain
+                        and r["target"] == t.spec.text and r["label"] == ref.label)
+            for r in rows:
+                if r["domain"] == t.domain and r["target"] == t.spec.text and r is not base:
+                    r["break_even_s"], r["break_even"] = break_even(
+                        evals=r["evals_mean"], other=r["other_seconds_mean"],
+                        ref_evals=base["evals_mean"], ref_other=base["other_seconds_mean"])
     return pd.DataFrame(rows, columns=_TABLE_COLS)
 
 
@@ -454,6 +534,12 @@ def _cells(r: pd.Series) -> list[str]:
     return [_fmt(float(r["evals_mean"]), float(r["evals_se"]), 0), seconds]
 
 
+def _break_even_cell(r: pd.Series) -> str:
+    kind, c = r["break_even"], float(r["break_even_s"])
+    return {"reference": "(reference)", "always": "always", "never": "never",
+            "above": f"> {c:.3g} s", "below": f"< {c:.3g} s"}.get(kind, "–")
+
+
 def time_to_target_markdown(df: pd.DataFrame, *, experiment: str, machine: str,
                             notes: Sequence[str] = ()) -> str:
     """Markdown of :func:`time_to_target_table`: one table per domain and target.
@@ -484,11 +570,24 @@ def time_to_target_markdown(df: pd.DataFrame, *, experiment: str, machine: str,
         parts.append(f"Target QD-score **{value:,.2f}**: {first['target_definition']}.\n")
         rows = [[label_of(r["label"]), r["budget"], f"{int(r['n_reached'])} / {int(r['n_total'])}",
                  *_cells(r)] for _, r in sub.iterrows()]
-        parts.append(markdown_table(["Algorithm", "budget", "reached", "evaluations to target",
-                                     "seconds to target"], rows))
+        headers = ["Algorithm", "budget", "reached", "evaluations to target", "seconds to target"]
+        ref = sub[sub["break_even"] == "reference"]
+        if len(ref):
+            name = label_of(ref.iloc[0]["label"])
+            headers += ["s per real evaluation", f"sooner than {name} when an evaluation takes"]
+            for row, (_, r) in zip(rows, sub.iterrows()):
+                cost = float(r["eval_cost_s"])
+                row += [f"{cost:.4f}" if math.isfinite(cost) else "–", _break_even_cell(r)]
+        parts.append(markdown_table(headers, rows))
     parts.append(
         "---\n\nSeconds are `time/total_s`: the sum of the outer-iteration times (`time/itr_s`) "
         "without checkpoint writes and MLflow logging, 0 s before the first iteration. "
+        "Where a target names a reference group, *s per real evaluation* is the measured "
+        "`time/eval_s` per evaluation up to the target, and the last column the cost of one "
+        "real evaluation at which a group would reach the target as soon as the reference: "
+        "its seconds outside real evaluations (surrogate training, inner loop, emitters) do "
+        "not depend on the simulator, so with e evaluations and o other seconds its time is "
+        "o + e·c at c seconds per evaluation. "
         f"{machine} Each run's crossing is in `time_to_target_runs.csv`.\n")
     return "\n".join(parts)
 

@@ -34,6 +34,7 @@ from sasgen.report.tables import domain_of
 from sasgen.report.time_to_target import (
     CPU_COUNT_TAG,
     CPU_MODEL_TAG,
+    break_even,
     check_references,
     crossings_frame,
     first_crossing,
@@ -212,6 +213,56 @@ def test_table_mean_se_and_n_reached(fake):
     assert len(runs) == 2 * 6
     hit = runs[(runs["target"] == "100") & runs["reached"]]
     assert sorted(hit["run_id"]) == ["cma_mae-2", "sas-1", "sas-2"]
+
+
+def test_break_even_cases():
+    # 8 s of surrogate work and 20 evaluations vs 0.3 s and 30: equal at 7.7 / 10 s per eval.
+    c, kind = break_even(evals=20, other=8.0, ref_evals=30, ref_other=0.3)
+    assert kind == "above" and c == pytest.approx(0.77)
+    assert break_even(evals=20, other=0.1, ref_evals=30, ref_other=0.3)[1] == "always"
+    c, kind = break_even(evals=40, other=0.1, ref_evals=30, ref_other=0.3)  # more evals, less other
+    assert kind == "below" and c == pytest.approx(0.02)
+    assert break_even(evals=40, other=1.0, ref_evals=30, ref_other=0.3)[1] == "never"
+    assert break_even(evals=30, other=1.0, ref_evals=30, ref_other=0.3)[1] == "never"
+    assert break_even(evals=30, other=0.1, ref_evals=30, ref_other=0.3)[1] == "always"
+    c, kind = break_even(evals=math.nan, other=1.0, ref_evals=30, ref_other=0.3)
+    assert kind == "" and math.isnan(c)
+
+
+def test_break_even_against_the_reference_group():
+    """sas: QD 0, 50, 100, 150 at 5, 10, 15 s, 1 s of real evaluations per iteration;
+    cma_mae: QD 0, 20, 40, 60 at 1, 2, 3 s, 0.9 s per iteration. Target ``cma_mae`` (60):
+    sas crosses at 20 evaluations (10 s, 2 s evaluating: 8 s other), cma_mae at 30 (3 s,
+    2.7 s evaluating: 0.3 s other) -> break-even (8 - 0.3) / (30 - 20) = 0.77 s."""
+    steps = (0, 10, 20, 30)
+    spec = {"sas": ([0, 50, 100, 150], [5, 10, 15], 1.0),
+            "cma_mae": ([0, 20, 40, 60], [1, 2, 3], 0.9)}
+    groups, hs = [], {}
+    for algo, (qd, secs, per_itr) in spec.items():
+        rec = RunRecord(run_id=algo, experiment_id="0", name="", algo=algo, domain="toy",
+                        seed=1, params={"budget": "30"},
+                        metrics={"archive/qd_score": float(qd[-1])}, tags={}, label=algo)
+        groups.append(Group(domain="toy", label=algo, algo=algo, budget=30, runs=[rec]))
+        hs[algo] = history_from_metrics(
+            run_id=algo, qd=dict(zip(steps, map(float, qd))),
+            evals={s: float(s) for s in steps}, seconds=dict(zip(steps[1:], map(float, secs))),
+            eval_seconds={s: per_itr for s in steps[1:]})
+    np.testing.assert_allclose(hs["cma_mae"].eval_seconds, [0, 0.9, 1.8, 2.7])
+    targets = resolve_targets([parse_target("cma_mae"), parse_target("60")], groups=groups,
+                              histories=hs)
+    df = time_to_target_table(targets, groups=groups, histories=hs)
+    named = df[df["target"] == "cma_mae"].set_index("label")
+    assert named.loc["sas", "break_even"] == "above"
+    assert named.loc["sas", "break_even_s"] == pytest.approx(0.77)
+    assert named.loc["sas", "eval_cost_s"] == pytest.approx(2.0 / 20)
+    assert named.loc["cma_mae", "break_even"] == "reference"
+    assert named.loc["cma_mae", "other_seconds_mean"] == pytest.approx(0.3)
+    assert (df[df["target"] == "60"]["break_even"] == "").all()  # a number names no reference
+    md = time_to_target_markdown(df, experiment="toy", machine="")
+    assert "| SAS | 30 | 1 / 1 | 20 | 10.0 | 0.1000 | > 0.77 s |" in md
+    assert "| CMA-MAE | 30 | 1 / 1 | 30 | 3.0 | 0.0900 | (reference) |" in md
+    fixed = md[md.index("target `60`"):]
+    assert "when an evaluation takes" not in fixed
 
 
 def test_machine_note_only_reports_what_runs_carry():
