@@ -467,6 +467,7 @@ def time_to_target_table(targets: Sequence[Target], *, groups: Sequence[Group],
                     if len(timed) and timed["evals"].sum() > 0 else math.nan)
             other = (float((timed["seconds"] - timed["eval_seconds"]).mean())
                      if len(timed) else math.nan)
+            timed_evals = float(timed["evals"].mean()) if len(timed) else math.nan
             rows.append({
                 "domain": t.domain, "target": t.spec.text, "target_value": t.value,
                 "target_definition": t.definition, "label": g.label, "algo": g.algo,
@@ -475,6 +476,7 @@ def time_to_target_table(targets: Sequence[Target], *, groups: Sequence[Group],
                 "seconds_n": s_n, "eval_cost_s": cost, "other_seconds_mean": other,
                 "break_even_s": math.nan,
                 "break_even": "" if ref is None else ("reference" if g is ref else ""),
+                "timed_evals": timed_evals,  # the break-even's e: the same runs as its o
             })
         if ref is not None:
             base = next(r for r in rows if r["domain"] == t.domain
@@ -482,8 +484,8 @@ def time_to_target_table(targets: Sequence[Target], *, groups: Sequence[Group],
             for r in rows:
                 if r["domain"] == t.domain and r["target"] == t.spec.text and r is not base:
                     r["break_even_s"], r["break_even"] = break_even(
-                        evals=r["evals_mean"], other=r["other_seconds_mean"],
-                        ref_evals=base["evals_mean"], ref_other=base["other_seconds_mean"])
+                        evals=r["timed_evals"], other=r["other_seconds_mean"],
+                        ref_evals=base["timed_evals"], ref_other=base["other_seconds_mean"])
     return pd.DataFrame(rows, columns=_TABLE_COLS)
 
 
