@@ -387,9 +387,9 @@ def crossings_frame(targets: Sequence[Target], *, groups: Sequence[Group],
         for g in (g for g in groups if g.domain == t.domain):
             for r in g.runs:
                 h = histories[r.run_id]
-                ev, sec = first_crossing(evals=h.evals, qd=h.qd, seconds=h.seconds,
-                                         target=t.value)
                 i = crossing_index(h.qd, t.value)
+                ev, sec = ((math.nan, math.nan) if i is None
+                           else (float(h.evals[i]), float(h.seconds[i])))
                 spent = (float(h.eval_seconds[i]) if i is not None and h.eval_seconds is not None
                          else math.nan)
                 rows.append({
