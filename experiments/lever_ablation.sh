@@ -7,7 +7,8 @@
 # so the 9 or 12 jobs pack into rounds of two whatever the number of seeds per arm.
 #   experiments/lever_ablation.sh                  # 4 arms x 3 seeds: ~1.6 h on 2 cores
 #   ARMS="standardize_targets min_steps zero_parent" experiments/lever_ablation.sh
-#   ARMS="inner_itrs" experiments/lever_ablation.sh     # the long arm (~20x the inner loop)
+#   ARMS="inner_itrs" experiments/lever_ablation.sh     # the long arm (~20x the inner loop):
+#     ~1.6 h per run two side by side; PARALLEL=3 runs its 3 seeds at once (~2.5-3 h here)
 #   SMOKE=1 experiments/lever_ablation.sh          # budget 200, 20 inner iterations, 1 seed
 source "$(dirname "$0")/_lib.sh"
 NAME=$(exp_name lever-ablation)
