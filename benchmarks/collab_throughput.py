@@ -46,7 +46,8 @@ from sasgen.domains.collab import CollabDomain  # noqa: E402
 from sasgen.domains.collab import episode as episode_mod  # noqa: E402
 from sasgen.domains.collab.collision import SelfCollisionMonitor  # noqa: E402
 from sasgen.domains.robot.kinematics import MicoArm  # noqa: E402
-from sasgen.repair import MIQPRepair, collab_regions  # noqa: E402
+from sasgen.domains.workspace import placement_regions  # noqa: E402
+from sasgen.repair import MIQPRepair  # noqa: E402
 
 # Paper settings (conf/domain/collab1.yaml, collab2.yaml, collab1_human.yaml).
 COLLAB1_VALUES = domain_values("collab1")
@@ -212,7 +213,7 @@ def main() -> None:
     print(f"    {'total':32s} {1e3 * total / len(sub):7.1f} ms")
 
     # 3. MIQP repair time.
-    rep = MIQPRepair(regions=collab_regions())
+    rep = MIQPRepair(regions=placement_regions())
     rep.repair(np.zeros((3, 2)))  # one-time SCIP initialisation
     goal_sets = [rng.normal(size=(3, 2)) for _ in range(args.repairs)]
     times, cpu_times, statuses = [], [], {}

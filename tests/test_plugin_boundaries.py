@@ -4,7 +4,8 @@ A source scan (issue "bring your own HRI domain"): in the code of ``sasgen/`` (n
 attributes, imports and string constants; docstrings and comments are prose and may cite the
 paper's domains as examples), no paper domain is named except in the domains' own modules
 (``sasgen/domains/teleop.py``, ``sasgen/domains/collab/``) and the paper world they share
-(the assistance machinery, the MICO arm, the MIQP repair of the collaboration goals).
+(the assistance machinery, the MICO arm, the workspace's goal regions). The MIQP repair is
+framework code: it knows rectangles, not domains.
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ PACKAGE = ROOT / "sasgen"
 #: The domains' own modules.
 OWN = ("domains/teleop.py", "domains/collab/")
 #: What the paper's domains share (simulation of the MICO world; not framework code).
-PAPER_WORLD = ("domains/assistance.py", "domains/robot/", "repair/")
+PAPER_WORLD = ("domains/assistance.py", "domains/robot/", "domains/workspace.py")
 #: Names of the paper's domains, their configs and classes.
 NAMED = re.compile(r"teleop|collab", re.IGNORECASE)
 

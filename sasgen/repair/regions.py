@@ -3,7 +3,8 @@
 A :class:`Rect` is a closed axis-aligned rectangle; a :class:`RegionSet` is an ordered tuple of
 them. The repair MIQP (:mod:`sasgen.repair.miqp`) constrains object *centres* to lie in one of
 the allowed rectangles; the surrogate-side regulariser of the collaboration domain uses the
-squared distance of a point to the nearest rectangle (`docs/domains.md` §5).
+squared distance of a point to the nearest rectangle (`docs/domains.md` §5). The regions of the
+two domains are in :mod:`sasgen.domains.workspace`; nothing here knows a domain.
 """
 
 from __future__ import annotations
@@ -16,18 +17,7 @@ import numpy as np
 __all__ = [
     "Rect",
     "RegionSet",
-    "PLACEMENT_REGION_CENTERS",
-    "PLACEMENT_REGION_HALF",
-    "REGION_EPS",
-    "collab_regions",
 ]
-
-#: Centres of the two collaboration goal regions: 0 = side table, 1 = main table (§2.1).
-PLACEMENT_REGION_CENTERS: tuple[tuple[float, float], ...] = ((0.6, 0.05), (0.218, 0.626))
-#: Half sizes (x, y) of both collaboration regions before the MIQP shrink (§2.1).
-PLACEMENT_REGION_HALF: tuple[float, float] = (0.08, 0.13)
-#: Shrink of the region half sizes inside the MIQP (§2.1, §4.2).
-REGION_EPS: float = 1e-6
 
 
 @dataclasses.dataclass(frozen=True)
@@ -154,16 +144,3 @@ class RegionSet:
     def sq_distance(self, points: np.ndarray) -> np.ndarray:
         """Squared distance (..., R) of each point to each region."""
         return np.stack([r.sq_distance(points) for r in self.rects], axis=-1)
-
-def collab_regions(*, eps: float = REGION_EPS) -> RegionSet:
-    """The two collaboration goal regions of `docs/domains.md` §2.1, half sizes shrunk by ``eps``.
-
-    Region 0 = side table (x ∈ [0.52, 0.68], y ∈ [−0.08, 0.18]); region 1 = main table
-    (x ∈ [0.138, 0.298], y ∈ [0.496, 0.756]); ``eps = 1e-6`` as in the MIQP (§4.2). Pass
-    ``eps=0`` for the nominal rectangles (surrogate regulariser, §5).
-    """
-    rects = tuple(
-        Rect.from_center(center=c, half=PLACEMENT_REGION_HALF, shrink=eps)
-        for c in PLACEMENT_REGION_CENTERS
-    )
-    return RegionSet(rects=rects, names=("side_table", "main_table"))

@@ -10,7 +10,7 @@ import dataclasses
 
 from sasgen.domains.assistance import GOAL_Z
 from sasgen.domains.robot.kinematics import BASE_POSITION
-from sasgen.repair.regions import PLACEMENT_REGION_CENTERS, PLACEMENT_REGION_HALF
+from sasgen.domains.workspace import PLACEMENT_REGION_CENTERS, PLACEMENT_REGION_HALF
 
 __all__ = [
     "BASE_POSITION",

@@ -7,17 +7,17 @@ import pickle
 import numpy as np
 import pytest
 
+from sasgen.domains.workspace import placement_regions
 from sasgen.repair import (
     DEFAULT_HALF_SIZE,
     MIQPRepair,
     Rect,
     RegionSet,
     check_configuration,
-    collab_regions,
     repair_by_enumeration,
 )
 
-REGIONS = collab_regions()
+REGIONS = placement_regions()
 
 
 @pytest.fixture(scope="module")
@@ -31,17 +31,6 @@ def _random_inputs(seed: int, n: int) -> list[np.ndarray]:
     cma = [rng.normal(0.0, 1.0, size=(3, 2)) for _ in range(n // 2)]
     near = [np.array([0.6, 0.05]) + rng.normal(0.0, 0.1, size=(3, 2)) for _ in range(n // 2)]
     return wide + cma + near
-
-
-def test_collab_regions_match_spec() -> None:
-    r0, r1 = REGIONS
-    np.testing.assert_allclose(r0.as_array(), [0.52 + 1e-6, 0.68 - 1e-6, -0.08 + 1e-6, 0.18 - 1e-6])
-    np.testing.assert_allclose(
-        r1.as_array(), [0.138 + 1e-6, 0.298 - 1e-6, 0.496 + 1e-6, 0.756 - 1e-6]
-    )
-    nominal = collab_regions(eps=0.0)
-    assert nominal[0].xmin == pytest.approx(0.52) and nominal[1].ymax == pytest.approx(0.756)
-    assert REGIONS.region_of(np.array([[0.6, 0.05], [0.2, 0.6], [0.4, 0.3]])).tolist() == [0, 1, -1]
 
 
 @pytest.mark.parametrize("skip_valid", [True, False])

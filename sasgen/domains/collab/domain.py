@@ -53,8 +53,12 @@ from sasgen.domains.collab.mdp import HumanMDP
 from sasgen.domains.collab.robot import CollabPolicy, CollabRobot
 from sasgen.domains.occupancy import occupancy_grid
 from sasgen.domains.robot.kinematics import MicoArm
-from sasgen.repair import MIQPRepair, collab_regions
-from sasgen.repair.regions import PLACEMENT_REGION_CENTERS, PLACEMENT_REGION_HALF
+from sasgen.domains.workspace import (
+    PLACEMENT_REGION_CENTERS,
+    PLACEMENT_REGION_HALF,
+    placement_regions,
+)
+from sasgen.repair import MIQPRepair
 
 __all__ = ["OCCUPANCY_LO", "OCCUPANCY_HI", "CollabDomain", "CollabMeasures", "CollabObjective",
            "CollabSettings", "CollisionSchedule", "HumanPenalty", "RepairSettings"]
@@ -216,7 +220,7 @@ class CollabDomain(Domain):
                 meaning=f"Time until the human and the robot have finished all goals; higher "
                         f"is a worse collaboration, {cap:g} s means the episode timed out.")
         repair = cfg.repair
-        self.regions = collab_regions()
+        self.regions = placement_regions()
         self.repairer = MIQPRepair(
             regions=self.regions,
             half_size=float(repair.half_size),

@@ -16,7 +16,8 @@ from typing import Any
 
 import numpy as np
 
-from sasgen.repair.regions import RegionSet, collab_regions
+from sasgen.domains.workspace import placement_regions
+from sasgen.repair.regions import RegionSet
 
 __all__ = [
     "DEAD_INDICES",
@@ -42,7 +43,7 @@ GOAL_Y_INDICES: tuple[int, ...] = (2, 5, 8)
 TEMPERATURE_BOUNDS: tuple[float, float] = (2.5, 3.5)
 VELOCITY_BOUNDS: tuple[float, float] = (0.5, 2.0)
 #: Nominal (unshrunk) goal regions: random-search bounds and the surrogate regulariser (§5).
-NOMINAL_REGIONS: RegionSet = collab_regions(eps=0.0)
+NOMINAL_REGIONS: RegionSet = placement_regions(eps=0.0)
 #: Bounds of the "scaled_x" extra measure: region 0 starts at x = 0.52, region 1 ends at 0.298.
 _SCALED_X_LO, _SCALED_X_HI = 0.52, 0.298
 
