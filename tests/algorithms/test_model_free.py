@@ -129,7 +129,9 @@ def test_an_iteration_where_every_evaluation_fails_is_survived(tmp_path, monkeyp
                  "eval.isolation=none"]  # the fault is patched into this process
     if algo != "map_elites":
         overrides.append(f"algo.batch_size={batch // (8 if algo == 'cma_mae' else 1)}")
-    result, mem = _run(tmp_path, overrides)
+    # pyribs warns that the archive stayed empty through the failed batches: it must have.
+    with pytest.warns(UserWarning, match="still empty after adding solutions"):
+        result, mem = _run(tmp_path, overrides)
     a = result.algorithm
     assert a.evals == 3 * batch and a.failed == 2 * batch
     assert (result.output_dir / CHECKPOINT_NAME).exists()

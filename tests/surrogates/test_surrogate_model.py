@@ -280,7 +280,7 @@ def test_fast_layers_follow_the_module_path(channels):
             opt.zero_grad()
             loss.backward()
             opt.step()
-            losses.append(float(loss))
+            losses.append(float(loss.detach()))
         return losses, [p.detach() for p in list(occ.parameters()) + list(pred.parameters())]
 
     (loss_a, w_a), (loss_b, w_b) = trajectory(False), trajectory(True)
