@@ -11,11 +11,15 @@ os.environ.setdefault("MLFLOW_SQLALCHEMYSTORE_POOLCLASS", "NullPool")
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 # Checkpoints are signed with a per-user key (sasgen/checkpoint.py); tests, and the runs they
 # start in subprocesses, use one of their own instead of the developer's.
+# The key's folder goes when the session ends (its subprocess runs have ended by then).
 if "SASGEN_CHECKPOINT_KEY" not in os.environ:
+    import atexit
+    import shutil
     import tempfile
 
-    os.environ["SASGEN_CHECKPOINT_KEY"] = os.path.join(tempfile.mkdtemp(prefix="sasgen-key-"),
-                                                       "checkpoint.key")
+    _key_dir = tempfile.mkdtemp(prefix="sasgen-key-")
+    atexit.register(shutil.rmtree, _key_dir, ignore_errors=True)
+    os.environ["SASGEN_CHECKPOINT_KEY"] = os.path.join(_key_dir, "checkpoint.key")
 
 
 @pytest.fixture(scope="session")
