@@ -12,10 +12,7 @@ from sasgen.repair.miqp import (
     check_configuration,
     repair_by_enumeration,
 )
-from sasgen.repair.regions import (
-    Rect,
-    RegionSet,
-)
+from sasgen.repair.regions import Rect, RegionSet
 
 __all__ = [
     "DEFAULT_HALF_SIZE",

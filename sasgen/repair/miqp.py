@@ -323,7 +323,8 @@ class MIQPRepair:
     lazily after unpickling).
 
     Args:
-        regions: Allowed rectangular regions (e.g. :func:`~sasgen.domains.workspace.placement_regions`).
+        regions: Allowed rectangular regions (e.g. the domains' goal regions,
+            :func:`~sasgen.domains.workspace.placement_regions`).
         half_size: Half side of every object square (scalar or one per object).
         bounds: Global bounding rectangle of the centres (shrunk by the half size).
         time_limit_s: SCIP time limit per solve; a feasible solution at the limit is returned

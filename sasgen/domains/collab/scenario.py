@@ -45,7 +45,7 @@ VELOCITY_BOUNDS: tuple[float, float] = (0.5, 2.0)
 #: Nominal (unshrunk) goal regions: random-search bounds and the surrogate regulariser (§5).
 NOMINAL_REGIONS: RegionSet = placement_regions(eps=0.0)
 #: Bounds of the "scaled_x" extra measure: region 0 starts at x = 0.52, region 1 ends at 0.298.
-_SCALED_X_LO, _SCALED_X_HI = 0.52, 0.298
+_SCALED_X_LO, _SCALED_X_HI = NOMINAL_REGIONS[0].xmin, NOMINAL_REGIONS[1].xmax
 
 
 def goal_xy(theta: np.ndarray) -> np.ndarray:
