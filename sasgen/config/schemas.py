@@ -20,7 +20,7 @@ from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING
 
 __all__ = [
-    "AlgoConfig", "ArchiveConfig", "Choice", "Config", "Device", "EvalConfig", "EvalKind",
+    "AlgoConfig", "ArchiveConfig", "Choice", "Cluster", "Config", "Device", "EvalConfig", "EvalKind",
     "Fusion", "FusionArchitecture", "GradOpt", "InferenceDtype", "Isolation", "JacobianDtype",
     "MLPArchitecture", "MapElitesConfig", "OccupancyArchitecture", "PredictorArchitecture",
     "Ranker", "RestartRule", "SelectionRule", "SurrogateArchitecture", "SurrogateConfig",
@@ -79,6 +79,12 @@ class Isolation(Choice):
 
     process = "process"  # one child process; a scenario that kills it is a counted failure
     none = "none"  # this process; a segfault ends the run
+
+
+class Cluster(Choice):
+    """Who starts the ``eval=dask`` workers (``eval.cluster``; null: a LocalCluster)."""
+
+    slurm = "slurm"  # SLURM jobs, through dask-jobqueue's SLURMCluster
 
 
 class Device(Choice):
@@ -293,6 +299,17 @@ class EvalConfig:
     # eval=local only: evaluate in a child process, so that a crashing scenario is a counted
     # failure (process), or in the run's own process (none)
     isolation: Isolation = Isolation.process
+    # eval=dask only: slurm = the workers are SLURM jobs (dask_jobqueue.SLURMCluster; the
+    # scheduler runs in this process on ``host``), each job ``cores`` single-threaded worker
+    # processes in ``memory``, for at most ``walltime``, in partition ``queue`` (null: the
+    # cluster's default); the run waits up to ``wait_s`` for all ``jobs * cores`` workers.
+    cluster: Cluster | None = None
+    jobs: int = 1
+    cores: int = 1
+    memory: str = "2GB"
+    walltime: str = "01:00:00"
+    queue: str | None = None
+    wait_s: float = 600.0
 
 
 @dataclasses.dataclass

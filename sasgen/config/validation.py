@@ -18,8 +18,8 @@ from urllib.parse import urlparse
 
 from sasgen.config.schemas import SurrogateConfig, SurrogateKind, choice
 
-__all__ = ["SURROGATE_CONF_DIR", "ConfigError", "check_archive", "check_search_settings", "check_tracking_uri",
-           "finite", "require", "surrogate_settings", "validate"]
+__all__ = ["SURROGATE_CONF_DIR", "ConfigError", "check_archive", "check_cluster", "check_search_settings",
+           "check_tracking_uri", "finite", "require", "surrogate_settings", "validate"]
 
 class ConfigError(ValueError):
     """A config value is out of range; the message names the key and what is allowed."""
@@ -144,6 +144,8 @@ def validate(cfg: Any, *, check_services: bool = False) -> None:
     require(e.n_workers is None or e.n_workers >= 1, "eval.n_workers",
             f"must be >= 1 or null (the CPUs the job has), got {e.n_workers}")
     require(bool(e.get("host")), "eval.host", "must name an interface, e.g. 127.0.0.1")
+    if e.get("cluster") is not None:
+        check_cluster(e)
     t = cfg.tracking
     require(bool(str(t.experiment).strip()), "tracking.experiment", "must not be empty")
     require(t.run_name is None or bool(str(t.run_name).strip()), "tracking.run_name",
@@ -162,6 +164,40 @@ def validate(cfg: Any, *, check_services: bool = False) -> None:
         if t.enabled:
             check_tracking_server(str(t.uri))
         check_scheduler(e)
+        if e.get("cluster") is not None:
+            import shutil
+
+            require(shutil.which("sbatch") is not None, "eval.cluster",
+                    "slurm submits the workers with sbatch, which is not on PATH here")
+
+
+def check_cluster(e: Any) -> None:
+    """``eval.cluster`` (workers as SLURM jobs) and its job settings."""
+    import re
+
+    from dask.utils import parse_bytes
+
+    require(choice(e.kind) == "dask", "eval.cluster",
+            f"starts Dask workers: needs eval=dask (eval.kind is {choice(e.kind)})")
+    for key in ("address", "scheduler_file"):
+        require(not e.get(key), "eval.cluster",
+                f"starts its own scheduler; it conflicts with eval.{key}={e.get(key)} "
+                "(set one of them)")
+    require(e.n_workers is None, "eval.n_workers",
+            "is the LocalCluster's; with eval.cluster the workers are eval.jobs x eval.cores")
+    require(e.jobs >= 1, "eval.jobs", f"must be >= 1 (SLURM jobs), got {e.jobs}")
+    require(e.cores >= 1, "eval.cores", f"must be >= 1 (workers per job), got {e.cores}")
+    try:
+        mem = parse_bytes(str(e.memory))
+    except ValueError:
+        mem = 0
+    require(mem > 0, "eval.memory", f"must be a size per job such as 2GB, got {e.memory!r}")
+    require(bool(re.fullmatch(r"(\d+-)?\d+(:\d\d){0,2}", str(e.walltime))), "eval.walltime",
+            f"must be a SLURM time limit such as 01:00:00 or 1-00:00:00, got {e.walltime!r}")
+    require(e.queue is None or bool(str(e.queue).strip()), "eval.queue",
+            "must name a partition (null: the cluster's default)")
+    require(finite(e.wait_s) and e.wait_s > 0, "eval.wait_s",
+            f"must be > 0 (seconds to wait for the workers), got {e.wait_s}")
 
 
 def check_search_settings(d: Any, domain: Any) -> None:

@@ -15,6 +15,15 @@ from sasgen.eval.local import SerialEvaluator
 __all__ = ["Evaluator", "SerialEvaluator", "build_evaluator"]
 
 
+def _cluster_settings(eval_cfg: Any) -> dict[str, Any]:
+    """The ``eval.cluster`` job settings (none without a cluster: the schema's defaults)."""
+    cluster = eval_cfg.get("cluster")
+    if cluster is None:
+        return {}
+    keys = ("jobs", "cores", "memory", "walltime", "queue", "wait_s")
+    return {"cluster": str(cluster), **{k: eval_cfg[k] for k in keys}}
+
+
 def build_evaluator(eval_cfg: Any, domain_cfg: Any, *, threads: int = 1) -> Evaluator:
     """Builds the evaluator named by ``eval_cfg.kind`` (``local`` or ``dask``).
 
@@ -46,5 +55,6 @@ def build_evaluator(eval_cfg: Any, domain_cfg: Any, *, threads: int = 1) -> Eval
             timeout_s=float(eval_cfg.timeout_s),
             dashboard=bool(eval_cfg.dashboard),
             host=str(eval_cfg.host),
+            **_cluster_settings(eval_cfg),
         )
     raise ValueError(f"eval.kind must be one of ['local', 'dask'], got {kind!r}")

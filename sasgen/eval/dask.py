@@ -3,7 +3,10 @@
 With no address a ``LocalCluster`` is started (one single-threaded worker process per core, no
 dashboard unless asked); with ``address`` (``tcp://host:port``) or ``scheduler_file`` the
 evaluator joins an existing cluster (e.g. ``dask-scheduler`` + ``dask-worker --nthreads 1`` on
-SLURM nodes). Solutions are sent in chunks of ``chunk_size`` to keep the ~2 ms per-task
+SLURM nodes). With ``cluster="slurm"`` the workers are SLURM jobs started by dask-jobqueue's
+``SLURMCluster`` (the scheduler runs in this process, on ``host``): ``jobs`` jobs of ``cores``
+single-threaded worker processes each; the evaluator waits up to ``wait_s`` for all of them.
+Solutions are sent in chunks of ``chunk_size`` to keep the ~2 ms per-task
 overhead small; each solution carries its own seed, so results do not depend on the number of
 workers. The evaluation function lives in :mod:`sasgen.eval.worker`, which caches the domain
 (and its PyBullet world) per worker process.
@@ -48,6 +51,15 @@ _QUIET = {
 # once, instead of after 4 deaths (Dask's default 3 allowed failures): a scenario that crashes
 # its process is found fast, and the chunks that died beside it are re-run one by one.
 _LOCAL = {"distributed.scheduler.allowed-failures": 1}
+#: The SLURM jobs' name (``squeue -n sasgen-dask``).
+SLURM_JOB_NAME = "sasgen-dask"
+
+
+def _env_exports(config: dict[str, Any]) -> list[str]:
+    """Dask config as the environment variables a worker started outside this process reads
+    (``DASK_`` prefix, ``__`` between levels)."""
+    return [f"export DASK_{key.upper().replace('.', '__').replace('-', '_')}={value}"
+            for key, value in config.items()]
 
 
 def _worker_setup() -> None:
@@ -58,6 +70,23 @@ def _worker_setup() -> None:
         torch.set_num_threads(1)
     except ImportError:  # pragma: no cover
         pass
+
+
+def _slurm_cluster(*, host: str, dashboard_address: str, worker_config: dict[str, Any],
+                   cores: int, memory: str, walltime: str, queue: str | None) -> Any:
+    """A dask-jobqueue ``SLURMCluster`` with no jobs yet: each job runs ``cores`` worker
+    processes of one thread (as the LocalCluster's), with ``worker_config`` in their
+    environment; the scheduler listens on ``host``."""
+    try:
+        from dask_jobqueue import SLURMCluster
+    except ImportError as exc:  # pragma: no cover - the slurm and dev extras install it
+        raise ImportError('eval.cluster=slurm needs dask-jobqueue: pip install -e ".[slurm]"') \
+            from exc
+    return SLURMCluster(
+        cores=cores, processes=cores, memory=memory, walltime=walltime, queue=queue,
+        job_name=SLURM_JOB_NAME, job_script_prologue=_env_exports(worker_config),
+        scheduler_options={"host": host, "dashboard_address": dashboard_address},
+    )
 
 
 class DaskEvaluator(Evaluator):
@@ -73,7 +102,16 @@ class DaskEvaluator(Evaluator):
         timeout_s: Per-scenario wall-clock limit (0 disables it).
         dashboard: Start the LocalCluster dashboard on ``host:8787`` (needs bokeh: the
             ``dashboard`` extra).
-        host: Interface the LocalCluster listens on (``127.0.0.1``: this machine only).
+        host: Interface the LocalCluster (or the SLURMCluster's scheduler) listens on
+            (``127.0.0.1``: this machine only).
+        cluster: ``"slurm"``: start the workers as SLURM jobs (dask-jobqueue) instead of a
+            LocalCluster; the job settings below apply only then.
+        jobs: SLURM jobs.
+        cores: Worker processes (one thread each) and CPUs per job.
+        memory: Memory per job (``2GB``), shared by its workers.
+        walltime: Time limit per job (``HH:MM:SS``).
+        queue: Partition (None: the cluster's default).
+        wait_s: Seconds to wait for all ``jobs * cores`` workers.
     """
 
 
@@ -88,6 +126,13 @@ class DaskEvaluator(Evaluator):
         timeout_s: float = EvalConfig.timeout_s,
         dashboard: bool = EvalConfig.dashboard,
         host: str = EvalConfig.host,
+        cluster: str | None = EvalConfig.cluster,
+        jobs: int = EvalConfig.jobs,
+        cores: int = EvalConfig.cores,
+        memory: str = EvalConfig.memory,
+        walltime: str = EvalConfig.walltime,
+        queue: str | None = EvalConfig.queue,
+        wait_s: float = EvalConfig.wait_s,
     ) -> None:
         from distributed import Client, LocalCluster
 
@@ -105,19 +150,60 @@ class DaskEvaluator(Evaluator):
             import dask
             from dask.system import CPU_COUNT  # affinity / cgroup aware
 
-            with dask.config.set({**_LOCAL, **(_QUIET if not dashboard else {})}):
-                self._cluster = LocalCluster(
-                    n_workers=int(n_workers or CPU_COUNT or 1),
-                    threads_per_worker=1,
-                    processes=True,
-                    host=host,
-                    # Without a dashboard the scheduler still serves HTTP (health, metrics):
-                    # on a free port, not on 8787 (which another cluster may hold: a warning).
-                    dashboard_address=f"{host}:8787" if dashboard else f"{host}:0",
-                )
+            quiet = _QUIET if not dashboard else {}
+            # Without a dashboard the scheduler still serves HTTP (health, metrics): on a free
+            # port, not on 8787 (which another cluster may hold: a warning).
+            dashboard_address = f"{host}:8787" if dashboard else f"{host}:0"
+            with dask.config.set({**_LOCAL, **quiet}):
+                if cluster is not None:
+                    self._cluster = _slurm_cluster(
+                        host=host, dashboard_address=dashboard_address, worker_config=quiet,
+                        cores=int(cores), memory=str(memory), walltime=str(walltime),
+                        queue=queue)
+                else:
+                    self._cluster = LocalCluster(
+                        n_workers=int(n_workers or CPU_COUNT or 1),
+                        threads_per_worker=1,
+                        processes=True,
+                        host=host,
+                        dashboard_address=dashboard_address,
+                    )
             self.client = Client(self._cluster)
         self.client.register_worker_callbacks(_worker_setup)
+        if cluster is not None:
+            self._start_jobs(int(jobs), int(cores), float(wait_s))
         self._expected_workers = self.n_workers
+
+    def _start_jobs(self, jobs: int, cores: int, wait_s: float) -> None:
+        """Submits the SLURM jobs and waits until all their workers have joined.
+
+        The job script is first given to ``sbatch --test-only``: a job SLURM refuses (no such
+        partition, more memory or time than it allows) fails here with sbatch's reason,
+        instead of after ``wait_s`` (dask-jobqueue only logs a failed submission).
+        """
+        import subprocess
+        import tempfile
+
+        with tempfile.NamedTemporaryFile("w", suffix=".sh") as script:
+            script.write(self._cluster.job_script())
+            script.flush()
+            test = subprocess.run(["sbatch", "--test-only", script.name], capture_output=True,
+                                  text=True, timeout=60)
+        if test.returncode != 0:
+            self.close()
+            reason = " ".join(test.stderr.split()) or f"exit code {test.returncode}"
+            raise RuntimeError(f"eval.cluster=slurm: SLURM refuses the worker job ({reason})")
+        self._cluster.scale(jobs=jobs)
+        try:
+            self.client.wait_for_workers(jobs * cores, timeout=wait_s)
+        except TimeoutError as exc:
+            joined = self.n_workers
+            self.close()  # cancels the jobs
+            raise RuntimeError(
+                f"eval.cluster=slurm: {joined} of {jobs * cores} Dask workers joined within "
+                f"{wait_s:g} s (eval.wait_s); their SLURM jobs may still be pending (squeue -n "
+                f"{SLURM_JOB_NAME}) or have failed (their slurm-<jobid>.out in {os.getcwd()})"
+            ) from exc
 
     def warm_up(self, solutions: np.ndarray, seeds: np.ndarray) -> int:
         """Evaluates ``solutions`` once on EVERY worker, so that each builds its domain.
