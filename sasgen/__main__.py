@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import re
+import shlex
 import sys
 import textwrap
 from pathlib import Path
@@ -39,12 +40,21 @@ _KEYS = (
 )
 
 _EXAMPLES = (
-    ("python -m sasgen budget=600", "the default algorithm and domain, 600 evaluations"),
-    ("python -m sasgen algo=dsas domain=<name> seed=1", "DSAS on a domain of the list above"),
+    ("python -m sasgen experiment=cpu_preset algo=dsas domain=collab1 seed=1",
+     "DSAS with the CPU preset: 2,000 evaluations in minutes, no GPU needed"),
+    ("python -m sasgen algo=cma_mae domain=teleop budget=600",
+     "a baseline, 600 evaluations"),
     ("python -m sasgen -m algo=random,cma_mae seed=1,2 budget=300",
      "a sweep of 4 runs, nested under one MLflow parent run"),
     ("python -m sasgen hydra.searchpath=[file://DIR/conf] domain=<name>",
      "a domain of your own (docs/extending.md): its module on PYTHONPATH"),
+)
+
+#: The other commands, on the runs a store holds.
+_COMMANDS = (
+    ("python -m sasgen.report", "tables, curves, heatmaps and statistics of the stored runs"),
+    ("python -m sasgen.inspect.explore run_id=<id>", "the scenario explorer of one run"),
+    ("python -m sasgen.inspect.replay run_id=<id> best", "re-simulate and draw a scenario"),
 )
 
 
@@ -76,6 +86,11 @@ def help_text() -> str:
     lines += ["", "examples:"]
     for cmd, what in _EXAMPLES:
         lines += [f"  {cmd}", f"      {what}"]
+    lines += ["", "The paper's SAS/DSAS settings (10,000 inner iterations, 100 epochs) assume a GPU:",
+              "on a CPU a 10,000-evaluation run takes about a day; experiment=cpu_preset takes",
+              "minutes (README, \"CPU preset\").", "", "after a run:"]
+    for cmd, what in _COMMANDS:
+        lines += [f"  {cmd}", f"      {what}"]
     lines += ["", "more: --cfg job prints the composed config of the given overrides,",
               "      --hydra-help lists Hydra's own flags, README.md explains every option.", ""]
     return "\n".join(lines)
@@ -103,6 +118,8 @@ def experiment(cfg: DictConfig) -> float:
         hc = HydraConfig.get()
         overrides = " ".join(hc.overrides.task)
         multirun = hc.mode is not None and hc.mode.name == "MULTIRUN"
+        if not multirun:
+            scale_notice(cfg, list(hc.overrides.task))
         result = run(cfg, output_dir=hc.runtime.output_dir, validated=True,
                      tags={"hydra_overrides": overrides,
                            "hydra_job": str(hc.job.num) if multirun else "single"},
@@ -111,7 +128,48 @@ def experiment(cfg: DictConfig) -> float:
         # A bad value or an unusable checkpoint: one clean line, exit status 2, no traceback.
         print(f"sasgen: error: {exc}", file=sys.stderr)
         sys.exit(2)
+    except KeyboardInterrupt as exc:
+        # Ctrl-C or SIGTERM: one line with where the run stopped and the exact resume command,
+        # then the shell's status for the signal (130 / 143) instead of a traceback.
+        from sasgen.run import RunInterrupted
+
+        if not isinstance(exc, RunInterrupted):  # before the run loop started: nothing to keep
+            print("sasgen: interrupted before the run started; nothing to resume", file=sys.stderr)
+            sys.exit(130)
+        print(exc.message(resume_command(list(HydraConfig.get().overrides.task), exc.output_dir)),
+              file=sys.stderr)
+        sys.exit(exc.exit_status)
     return float(result.metrics.get("archive/qd_score", 0.0))
+
+
+def resume_command(task_overrides: list[str], run_dir: os.PathLike) -> str:
+    """``python -m sasgen <the run's overrides> resume=<run_dir>``: the checkpoint's config
+    fingerprint needs the same overrides (:mod:`sasgen.checkpoint`)."""
+    keep = [o for o in task_overrides if not o.startswith(("resume=", "+resume=", "++resume="))]
+    return shlex.join(["python", "-m", "sasgen", *keep, f"resume={run_dir}"])
+
+
+#: Inner iterations in a whole run above which a CPU run of SAS / DSAS takes hours (the CPU
+#: preset runs about 10,000: 500 per outer iteration; the paper's settings about 990,000).
+PAPER_SCALE_INNER_ITERATIONS = 100_000
+
+
+def scale_notice(cfg: DictConfig, task_overrides: list[str]) -> None:
+    """Before a SAS / DSAS run at (about) the paper's scale on a CPU, one line saying so, with
+    the preset command that finishes in minutes; the run itself logs the projected hours once
+    its first retrain and inner iterations are measured (:mod:`sasgen.algorithms.projection`)."""
+    from sasgen.algorithms.projection import inner_iterations_of_run, surrogate_runs_on_cpu
+
+    total = inner_iterations_of_run(cfg)
+    if total < PAPER_SCALE_INNER_ITERATIONS or not surrogate_runs_on_cpu(cfg):
+        return
+    preset = shlex.join(["python", "-m", "sasgen", "experiment=cpu_preset",
+                         *[o for o in task_overrides
+                           if not o.startswith(("experiment=", "budget=", "algo.inner_itrs="))]])
+    print(f"sasgen: note: {cfg.algo.name} with {int(cfg.algo.inner_itrs):,} inner iterations per "
+          f"outer iteration (about {total:,} in all) and {int(cfg.budget):,} evaluations runs for "
+          f"many hours on a CPU; the hours projected from this machine follow its first retrain. "
+          f"In minutes: {preset}", file=sys.stderr)
 
 
 def composition_message(exc: BaseException) -> str:
@@ -136,6 +194,18 @@ def composition_message(exc: BaseException) -> str:
     return f"invalid config: {key}: {first}" if key else f"invalid config: {first}"
 
 
+def resume_in_place(argv: list[str]) -> list[str]:
+    """A single run's ``resume=DIR`` also sets Hydra's run folder to DIR, with no ``.hydra/``
+    copy: the resumed run writes into its own folder (its log appends to ``sasgen.log``) and
+    leaves no second folder behind. An explicit ``hydra.run.dir=`` wins."""
+    if any(a in ("-m", "--multirun") for a in argv):
+        return argv
+    given = [a.split("=", 1)[1] for a in argv if a.startswith(("resume=", "+resume=", "++resume="))]
+    if not given or given[-1] in ("", "null") or any(a.startswith("hydra.run.dir=") for a in argv):
+        return argv
+    return [*argv, f"hydra.run.dir={given[-1]}", "hydra.output_subdir=null"]
+
+
 def main() -> None:
     """The ``sasgen`` command: ``--help`` / ``-h`` print :func:`help_text`, all else goes to Hydra.
 
@@ -148,6 +218,7 @@ def main() -> None:
         print(help_text())
         return
     os.environ["HYDRA_FULL_ERROR"] = "1"
+    sys.argv[1:] = resume_in_place(argv)
     try:
         experiment()
     except Exception as exc:  # noqa: BLE001 - composition failures are reported in one line

@@ -28,7 +28,8 @@ from sasgen.threads import apply_threads, cpu_model, job_threads
 from sasgen.tracking import Progress, Sink, Tracker, build_sinks
 from sasgen.tracking.base import flatten
 
-__all__ = ["run", "build_algorithm", "end_of_run_message", "RunResult", "ITR_METRIC"]
+__all__ = ["run", "build_algorithm", "end_of_run_message", "RunResult", "RunInterrupted",
+           "ITR_METRIC"]
 
 log = logging.getLogger("sasgen")
 
@@ -54,7 +55,9 @@ def build_algorithm(cfg: DictConfig, domain: Domain) -> SearchAlgorithm:
 
 
 #: Settings of Dask evaluation only.
-_DASK_ONLY = ("eval.address", "eval.scheduler_file", "eval.dashboard", "eval.host")
+_DASK_ONLY = ("eval.address", "eval.scheduler_file", "eval.dashboard", "eval.host",
+              "eval.cluster", "eval.jobs", "eval.cores", "eval.memory", "eval.walltime",
+              "eval.queue", "eval.wait_s")
 
 
 def machine_tags() -> dict[str, str]:
@@ -176,6 +179,43 @@ class _Terminated(KeyboardInterrupt):
     """SIGTERM (e.g. ``kill``, a scheduler's stop): ends the run like Ctrl-C, run KILLED."""
 
 
+class RunInterrupted(KeyboardInterrupt):
+    """A run stopped by Ctrl-C (SIGINT) or SIGTERM. Every finished outer iteration is in the
+    run folder's checkpoint; ``python -m sasgen`` prints :meth:`message` and exits with
+    :attr:`exit_status` (130 for SIGINT, 143 for SIGTERM, the shell's 128 + signal number).
+
+    Attributes:
+        signal: ``"SIGINT"`` or ``"SIGTERM"``.
+        itr: Outer iterations finished (and checkpointed, with ``checkpoint=true``).
+        evals: Real evaluations finished by then.
+        budget: The run's budget.
+        output_dir: The run folder, the one ``resume=`` takes.
+        run_id: The tracked run, now marked KILLED (``None`` without tracking).
+        checkpointed: Whether the run wrote checkpoints (``checkpoint=true``).
+    """
+
+    def __init__(self, *, signal: str, itr: int, evals: int, budget: int, output_dir: Path,
+                 run_id: str | None, checkpointed: bool) -> None:
+        super().__init__(signal)
+        self.signal, self.itr, self.evals, self.budget = signal, itr, evals, budget
+        self.output_dir, self.run_id, self.checkpointed = output_dir, run_id, checkpointed
+
+    @property
+    def exit_status(self) -> int:
+        return 143 if self.signal == "SIGTERM" else 130
+
+    def message(self, resume_command: str) -> str:
+        """One line: where the run stopped, its KILLED tracked run, and how to go on."""
+        tracked = f"MLflow run {self.run_id} marked KILLED; " if self.run_id else ""
+        if not self.checkpointed:
+            return (f"sasgen: {self.signal}: stopped after outer iteration {self.itr} "
+                    f"({self.evals}/{self.budget} evaluations); {tracked}checkpoint=false, so "
+                    f"it cannot be resumed (run folder {self.output_dir})")
+        return (f"sasgen: {self.signal}: stopped after outer iteration {self.itr} "
+                f"({self.evals}/{self.budget} evaluations, all checkpointed); {tracked}"
+                f"resume with: {resume_command}")
+
+
 def _sigterm(signum: int, frame: Any) -> None:
     raise _Terminated(f"signal {signum}")
 
@@ -259,10 +299,12 @@ def run(
     run_id = tracker.run_id
 
     progress = Progress(total=algo.budget, enabled=bool(cfg.progress), initial=algo.evals,
-                        desc=f"{cfg.algo.name}/{cfg.domain.name} s{cfg.seed}")
+                        desc=f"{cfg.algo.name}/{cfg.domain.name} s{cfg.seed}", eta=algo.eta_s)
+    algo.phase_hook = progress.phase if progress.active else None
     metrics: dict[str, float] = {}
     checkpoint_s = 0.0
     status = "FAILED"
+    finished = (algo.itr, algo.evals)  # the last outer iteration logged and checkpointed
     previous_sigterm = _catch_sigterm()
     try:
         with progress.logging(), build_evaluator(cfg.eval, cfg.domain, threads=threads) as evaluator:
@@ -279,6 +321,7 @@ def run(
                     save_checkpoint(output_dir, {"algo": algo.state_dict(), "run_id": run_id,
                                                  "fingerprint": fingerprint})
                     checkpoint_s = time.perf_counter() - t0
+                finished = (algo.itr, algo.evals)
                 progress.set(algo.evals, qd=metrics["archive/qd_score"],
                              cov=metrics["archive/coverage"])
                 if not progress.active and algo.itr % 10 == 0:
@@ -290,9 +333,12 @@ def run(
             tracker.log_artifact(path, adir)
         (output_dir / "DONE").write_text(f"{algo.evals} evaluations\n")
         status = "FINISHED"
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as exc:
         status = "KILLED"
-        raise
+        raise RunInterrupted(
+            signal="SIGTERM" if isinstance(exc, _Terminated) else "SIGINT", itr=finished[0],
+            evals=finished[1], budget=algo.budget, output_dir=output_dir, run_id=run_id,
+            checkpointed=bool(cfg.checkpoint)) from None
     finally:
         if previous_sigterm is not None:
             signal.signal(signal.SIGTERM, previous_sigterm)

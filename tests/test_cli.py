@@ -30,9 +30,13 @@ def test_help_lists_real_choices_and_examples(tmp_path):
     assert "cma_mae, dsas, map_elites, random, sas" in text
     assert "collab1, collab1_human, collab2, teleop, teleop_blend" in text
     assert "mlp, occupancy" in text and "dask, local" in text and "cpu_preset" in text
-    examples = text.split("examples:")[1].splitlines()
+    examples = text.split("examples:")[1].split("after a run:")[0].splitlines()
     assert sum(line.strip().startswith("python -m sasgen") for line in examples) == 4
     assert "hydra.searchpath=[file://DIR/conf]" in text  # bringing a domain of your own
+    assert examples[1].strip().startswith("python -m sasgen experiment=cpu_preset algo=dsas")
+    for command in ("python -m sasgen.report", "python -m sasgen.inspect.explore run_id=<id>",
+                    "python -m sasgen.inspect.replay run_id=<id>"):
+        assert f"  {command}" in text
     assert not list(tmp_path.iterdir())  # help writes nothing
 
 
@@ -67,3 +71,49 @@ def test_a_run_prints_no_third_party_noise(tmp_path):
     assert not [k for k in r.data.params if k.startswith("surrogate")]
     hist = client.get_metric_history(rid, "evals/total")
     assert sorted((m.step, m.value) for m in hist) == [(0, 0.0), (10, 10.0), (20, 20.0)]
+
+
+def test_paper_scale_on_a_cpu_says_so_projects_its_hours_and_names_the_preset(tmp_path):
+    """DSAS with the paper's settings on a CPU: one note before the run with the preset
+    command, then the hours projected from its first retrain and inner iterations; Ctrl-C
+    then ends it with one line (the full interrupt and resume path: tests/test_resume.py)."""
+    import re
+    import signal
+    import time
+
+    env = dict(os.environ, PYTHONPATH=str(ROOT), OMP_NUM_THREADS="1")
+    env.pop("MLFLOW_TRACKING_URI", None)
+    args = ["algo=dsas", "domain=teleop", "device=cpu", "algo.initial_sols=20", "seed=1"]
+    proc = subprocess.Popen([sys.executable, "-m", "sasgen", *args], cwd=tmp_path, env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    lines: list[str] = []
+    deadline = time.time() + 600
+    while time.time() < deadline:
+        line = proc.stdout.readline()
+        if not line:
+            break
+        lines.append(line)
+        if "projected: about" in line:
+            break
+    proc.send_signal(signal.SIGINT)
+    rest, _ = proc.communicate(timeout=120)
+    text = "".join(lines) + rest
+    assert proc.returncode == 130, text[-3000:]
+    (note,) = [x for x in lines if x.startswith("sasgen: note:")]
+    assert "10,000 inner iterations per outer iteration (about 1,000,000 in all)" in note
+    assert note.rstrip().endswith("In minutes: python -m sasgen experiment=cpu_preset "
+                                  "algo=dsas domain=teleop device=cpu algo.initial_sols=20 seed=1")
+    (projected,) = [x for x in lines if "projected: about" in x]
+    hours = float(re.search(r"projected: about ([\d.]+) h for 10,000 evaluations", projected)[1])
+    assert hours > 1 and "experiment=cpu_preset runs in minutes" in projected
+    assert "Traceback" not in text
+    assert [x for x in text.splitlines() if x.startswith("sasgen: SIGINT: stopped after outer "
+                                                         "iteration 1 (20/10000 evaluations")]
+
+
+def test_the_preset_prints_no_paper_scale_note(tmp_path):
+    proc = _sasgen(["experiment=cpu_preset", "algo=sas", "domain=teleop", "budget=24",
+                    "algo.initial_sols=20", "algo.inner_itrs=3", "surrogate.training.min_steps=0",
+                    "surrogate.training.epochs=1", "tracking.enabled=false"], tmp_path)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert "note:" not in proc.stderr + proc.stdout and "projected" not in proc.stdout

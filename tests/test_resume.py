@@ -155,3 +155,57 @@ def test_mismatched_or_corrupt_checkpoint_is_refused(tmp_path):
     # the volatile keys (tracking, progress, eval, resume) do not change the fingerprint
     moved = compose_config(["algo=random", "budget=100", "eval=dask", "tracking.uri=x"])
     assert config_fingerprint(moved) == config_fingerprint(cfg)
+
+
+@pytest.mark.parametrize("sig,status", [(signal.SIGINT, 130), (signal.SIGTERM, 143)],
+                         ids=["ctrl-c", "sigterm"])
+def test_interrupt_ends_with_one_line_and_its_resume_command_finishes_the_run(
+        tmp_path, mlflow_uri, sig, status):
+    """Ctrl-C / SIGTERM mid-run: exit 128 + signal, one line naming the iteration reached, the
+    KILLED MLflow run and the resume command; that command, run as printed, writes into the
+    run's own folder (no second one) and ends with the uninterrupted run's archive."""
+    import shlex
+
+    from mlflow.tracking import MlflowClient
+
+    reference = run(compose_config(OVERRIDES + ["tracking.enabled=false"]),
+                    output_dir=tmp_path / "ref")
+    experiment = f"interrupt-{sig.name}"
+    common = OVERRIDES + [f"tracking.uri={mlflow_uri}", f"tracking.experiment={experiment}"]
+    work = tmp_path / "cwd"
+    work.mkdir()
+    run_dir = work / "outputs" / "the-run"
+    env = dict(os.environ, OMP_NUM_THREADS="1")
+    proc = subprocess.Popen([sys.executable, "-m", "sasgen", *common, "hydra.run.dir=outputs/the-run"],
+                            cwd=work, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                            text=True)
+    deadline = time.time() + 600
+    while _checkpoint_itr(run_dir) < 3 and time.time() < deadline and proc.poll() is None:
+        time.sleep(0.05)
+    assert proc.poll() is None, "run finished before it could be interrupted"
+    os.kill(proc.pid, sig)
+    _, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == status, stderr[-3000:]
+    assert "Traceback" not in stderr
+    (line,) = [x for x in stderr.splitlines() if x.startswith("sasgen:")]
+    client = MlflowClient(tracking_uri=mlflow_uri)
+    (tracked,) = client.search_runs([client.get_experiment_by_name(experiment).experiment_id])
+    assert tracked.info.status == "KILLED"
+    stopped_at = _checkpoint_itr(run_dir)
+    assert line.startswith(f"sasgen: {sig.name}: stopped after outer iteration {stopped_at} ")
+    assert f"MLflow run {tracked.info.run_id} marked KILLED" in line
+    command = shlex.split(line.split("resume with: ", 1)[1])
+    assert command == ["python", "-m", "sasgen", *common, f"resume={run_dir}"]
+
+    done = subprocess.run([sys.executable, *command[1:]], cwd=work, env=env,
+                          capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert sorted(p.name for p in (work / "outputs").iterdir()) == ["the-run"]  # no new folder
+    assert (run_dir / "DONE").exists()
+    resumed = pd.read_parquet(run_dir / "archive" / "final_archive.parquet")
+    pd.testing.assert_frame_equal(resumed.sort_values("index").reset_index(drop=True),
+                                  _archive_frame(reference.algorithm.final_archive),
+                                  check_dtype=False)
+    assert client.get_run(tracked.info.run_id).info.status == "FINISHED"
+    log_text = (run_dir / "sasgen.log").read_text()
+    assert log_text.count("done: 240 evaluations") == 1 and "resuming" in log_text

@@ -12,6 +12,7 @@ import abc
 import dataclasses
 import math
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any, ClassVar
 
@@ -92,6 +93,12 @@ class SearchAlgorithm(abc.ABC):
         self.failure_counts: dict[str, int] = {}
         self.elapsed_s = 0.0
         self._last_eval_s = 0.0  # wall time of the last batch of real evaluations
+        #: Called with ``(phase, done, total)`` as a phase of an outer iteration advances
+        #: ("evaluate", and for SAS / DSAS "train" and "inner"); the progress bar's.
+        self.phase_hook: Callable[[str, int, int], None] | None = None
+        #: Measured costs for :meth:`eta_s` (seconds per evaluation, ...); not search state.
+        self.costs: dict[str, float] = {}
+        self._phase: tuple[str, int, int, float] | None = None
 
     def write_artifacts(self, output_dir: Path) -> list[tuple[Path, str]]:
         """Writes the algorithm's own end-of-run artifacts under ``output_dir``.
@@ -119,7 +126,8 @@ class SearchAlgorithm(abc.ABC):
     # ------------------------------------------------------------------ state
 
     #: Attributes that are not search state: given again by the config and the domain.
-    _NOT_STATE: ClassVar[tuple[str, ...]] = ("domain", "algo_cfg")
+    _NOT_STATE: ClassVar[tuple[str, ...]] = ("domain", "algo_cfg", "phase_hook", "costs",
+                                             "_phase")
 
     def state_dict(self) -> dict[str, Any]:
         """The search state: archives, schedulers and emitters, generator states, counters
@@ -138,7 +146,42 @@ class SearchAlgorithm(abc.ABC):
     def __getstate__(self) -> dict:
         state = self.__dict__.copy()
         state["domain"] = None
+        state["phase_hook"] = None
         return state
+
+    # ------------------------------------------------------------------ progress
+
+    def report_phase(self, phase: str, done: int, total: int) -> None:
+        """``done`` of ``total`` units of ``phase`` are finished (the phase starts at 0)."""
+        now = time.perf_counter()
+        if done == 0 or self._phase is None or self._phase[0] != phase:
+            self._phase = (phase, int(done), int(total), now)
+        else:
+            self._phase = (phase, int(done), int(total), self._phase[3])
+        if self.phase_hook is not None:
+            self.phase_hook(phase, int(done), int(total))
+
+    def phase_rate(self, phase: str) -> float | None:
+        """Seconds per unit of ``phase`` while it runs (``None`` before its first unit)."""
+        if self._phase is None or self._phase[0] != phase or self._phase[1] <= 0:
+            return None
+        return (time.perf_counter() - self._phase[3]) / self._phase[1]
+
+    def eta_s(self, shown_evals: int) -> float | None:
+        """Seconds left to the budget from measured rates (``None`` until measured), with
+        ``shown_evals`` evaluations finished (those of the current batch included). Here: the
+        seconds per evaluation of the last batch, or of the current one while it runs."""
+        per_eval = self.eval_rate(shown_evals)
+        if per_eval is None:
+            return None
+        return per_eval * max(0, self.budget - int(shown_evals))
+
+    def eval_rate(self, shown_evals: int) -> float | None:
+        """Seconds per real evaluation: of the batch running now once some of it finished
+        (``shown_evals`` past :attr:`evals`), else of the last batch."""
+        if self._phase is not None and self._phase[0] == "evaluate" and shown_evals > self.evals:
+            return (time.perf_counter() - self._phase[3]) / (shown_evals - self.evals)
+        return self.costs.get("eval_s")
 
     # ------------------------------------------------------------------ loop
 
@@ -190,9 +233,12 @@ class SearchAlgorithm(abc.ABC):
         if n > self.remaining:
             raise RuntimeError(f"asked to evaluate {n} scenarios with {self.remaining} left")
         seeds = self.rng.integers(0, 2**31 - 1, size=n)
+        self.report_phase("evaluate", 0, n)
         t0 = time.perf_counter()
         results = evaluator.evaluate(solutions, seeds)
         self._last_eval_s = time.perf_counter() - t0
+        self.costs["eval_s"] = self._last_eval_s / n
+        self._phase = None
         ok = [i for i, r in enumerate(results) if r.ok]
         for i, r in enumerate(results):
             if not r.ok:

@@ -22,6 +22,7 @@ from ribs.schedulers import Scheduler
 
 from sasgen.algorithms.base import FAILED_OBJECTIVE, SearchAlgorithm
 from sasgen.algorithms.model_free import ES_KEYS
+from sasgen.algorithms.projection import outer_loop_seconds
 from sasgen.config import choice, require, surrogate_settings
 from sasgen.domains.base import Domain, ScenarioResult
 from sasgen.eval.base import Evaluator
@@ -40,6 +41,9 @@ SURROGATE_KEYS = ("surrogate", "algo.inner_itrs", "algo.initial_sols", "algo.dow
 DSAS_KEYS = ("algo.lr", "algo.grad_opt", "algo.normalize_grad", "algo.zero_parent")
 
 log = logging.getLogger("sasgen")
+
+#: Inner iterations of the first inner loop after which the run's projected hours are logged.
+PROJECT_AFTER_INNER = 20
 
 
 def surrogate_errors(
@@ -107,6 +111,9 @@ class SurrogateAssistedSearch(SearchAlgorithm):
         self.totals = {"zero_parent": 0, "nonfinite_predictions": 0, "train_failures": 0,
                        "empty_archive_fallbacks": 0}
         self.device = str(device)
+        self._iteration_start = 0.0
+
+    _NOT_STATE = SearchAlgorithm._NOT_STATE + ("_iteration_start",)
 
     #: Whether the inner loop uses surrogate gradients (DSAS, CMA-MAEGA).
     dqd: bool = False
@@ -153,7 +160,7 @@ class SurrogateAssistedSearch(SearchAlgorithm):
             metrics.update(self.batch_metrics(results))
             return metrics
 
-        t0 = time.perf_counter()
+        self._iteration_start = t0 = time.perf_counter()
         metrics.update(self._train())
         metrics["time/train_s"] = time.perf_counter() - t0
 
@@ -166,6 +173,8 @@ class SurrogateAssistedSearch(SearchAlgorithm):
             if self.algo_cfg.downsample else self._all_elites()
         solutions = picks["solution"][: self.remaining]
         metrics["surrogate/picks"] = float(len(picks["solution"]))
+        if len(picks["solution"]):
+            self.costs["picks"] = float(len(picks["solution"]))
         if len(solutions) == 0:
             # Nothing to evaluate (e.g. every prediction was non-finite): fall back to uniform
             # samples so that the run makes progress; counted.
@@ -187,12 +196,17 @@ class SurrogateAssistedSearch(SearchAlgorithm):
     def _train(self) -> dict[str, float]:
         from sasgen.surrogates import SurrogateError
 
+        self.report_phase("train", 0, 1)
         try:
-            losses = self.model.train(self.dataset)
+            losses = self.model.train(
+                self.dataset, on_step=lambda done, total: self.report_phase("train", done, total))
         except SurrogateError as exc:
             self.totals["train_failures"] += 1
             log.error("surrogate training failed, keeping the previous weights: %s", exc)
             return {"surrogate/train_failed": 1.0}
+        if not losses.get("skipped"):
+            self.costs["train_row_s"] = losses["time_s"] / max(
+                1, self.model.training_rows(len(self.dataset)))
         return {f"surrogate/{k}": float(v) for k, v in losses.items()
                 if isinstance(v, (int, float)) and math.isfinite(v)}
 
@@ -242,9 +256,15 @@ class SurrogateAssistedSearch(SearchAlgorithm):
 
     def _run_inner(self, scheduler: Scheduler, scorer) -> int:
         """``inner_itrs`` iterations of ask (+ DQD ask) -> surrogate -> tell; returns #non-finite."""
-        nonfinite = 0
-        for _ in range(int(self.algo_cfg.inner_itrs)):
+        nonfinite, total = 0, int(self.algo_cfg.inner_itrs)
+        t0 = time.perf_counter()
+        self.report_phase("inner", 0, total)
+        for i in range(total):
             nonfinite += self._inner_step(scheduler, scorer)
+            self.report_phase("inner", i + 1, total)
+            if i + 1 == PROJECT_AFTER_INNER and not self.costs.get("projected"):
+                self._log_projection()
+        self.costs["inner_s"] = (time.perf_counter() - t0) / max(1, total)
         return nonfinite
 
     def _inner_step(self, scheduler: Scheduler, scorer) -> int:
@@ -262,6 +282,61 @@ class SurrogateAssistedSearch(SearchAlgorithm):
         obj, meas, nb = self._guard(obj, meas, finite)
         scheduler.tell(obj, meas)
         return nonfinite + nb
+
+    # ------------------------------------------------------------------ time left
+
+    def eta_s(self, shown_evals: int) -> float | None:
+        """Seconds left from the measured costs (:func:`outer_loop_seconds`): the phase running
+        now at its live rate, then whole outer iterations; ``None`` until a retrain, an inner
+        iteration and an evaluation have been timed."""
+        c = self.costs
+        eval_s = self.eval_rate(shown_evals)
+        inner_s = self.phase_rate("inner") or c.get("inner_s")
+        row_s = c.get("train_row_s")
+        phase = self._phase[0] if self._phase is not None else None
+        if phase == "train" and self.phase_rate("train") is not None:
+            row_s = self.phase_rate("train") * self._phase[2] / max(
+                1, self.model.training_rows(len(self.dataset)))
+        if eval_s is None or inner_s is None or row_s is None:
+            return None
+        inner_itrs = int(self.algo_cfg.inner_itrs)
+        left_s, left_evals = 0.0, self.budget - self.evals
+        if phase == "train":
+            left_s = (self._phase[2] - self._phase[1]) * row_s * self.model.training_rows(
+                len(self.dataset)) / max(1, self._phase[2])
+        elif phase == "inner":
+            left_s = (self._phase[2] - self._phase[1]) * inner_s
+        elif phase == "evaluate":
+            left_s = (self._phase[2] - (shown_evals - self.evals)) * eval_s
+            left_evals -= self._phase[2]
+        return outer_loop_seconds(
+            left_evals=left_evals, dataset_size=len(self.dataset),
+            picks=int(c.get("picks", self._blocks())), inner_itrs=inner_itrs, eval_s=eval_s,
+            inner_s=inner_s, train_s=lambda n: row_s * self.model.training_rows(n),
+            phase=phase, phase_left_s=left_s)
+
+    def _blocks(self) -> int:
+        return int(np.prod(self.domain.downsample_dims))
+
+    def _log_projection(self) -> None:
+        """Once, early in the first inner loop: the run's projected hours on this machine,
+        with a warning and the preset when it is more than an hour."""
+        self.costs["projected"] = 1.0
+        eta = self.eta_s(self.evals)
+        if eta is None:
+            return
+        total = self.elapsed_s + (time.perf_counter() - self._iteration_start) + eta
+        c = self.costs
+        span = f"{total / 3600:.1f} h" if total >= 3600 else f"{max(1, round(total / 60))} min"
+        what = (f"projected: about {span} for {self.budget:,} evaluations on this "
+                f"machine (measured: a retrain of {len(self.dataset)} samples "
+                f"{c['train_row_s'] * self.model.training_rows(len(self.dataset)):.1f} s, "
+                f"{1 / self.phase_rate('inner'):.1f} inner iterations/s, "
+                f"{c['eval_s']:.3f} s per evaluation)")
+        if total > 3600:
+            log.warning("%s; experiment=cpu_preset runs in minutes (README, \"CPU preset\")", what)
+        else:
+            log.info("%s", what)
 
     # ------------------------------------------------------------------ artifacts
 

@@ -8,6 +8,7 @@ experiment has no finished runs.
 from __future__ import annotations
 
 from sasgen.report.config import ReportConfig, print_written, run_command
+from sasgen.report.tables import count
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -23,8 +24,8 @@ def main(argv: list[str] | None = None) -> int:
     if isinstance(ran, int):
         return ran
     cfg, outcome = ran
-    print(f"report of {cfg.experiment}: {sum(len(g.runs) for g in outcome.groups)} runs, "
-          f"{len(outcome.groups)} groups -> {outcome.out}")
+    print(f"report of {cfg.experiment}: {count(sum(len(g.runs) for g in outcome.groups), 'run')}, "
+          f"{count(len(outcome.groups), 'group')} -> {outcome.out}")
     print_written(outcome.files, outcome.run_id)
     return 0
 

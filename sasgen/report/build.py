@@ -49,6 +49,7 @@ from sasgen.report.runs import (
 )
 from sasgen.report.tables import (
     budget_text,
+    count,
     domain_of,
     incomparable_pairs,
     label_of,
@@ -152,7 +153,8 @@ def _index(experiment: str, groups: Sequence[Group], files: Sequence[Path],
     listing = "\n".join(f"- [{f.name}]({f.name})" for f in files)
     notes = "".join(f"> **Warning:** {w}\n\n" for w in warnings)
     return (f"# Report: {experiment}\n\n"
-            f"{sum(len(g.runs) for g in groups)} finished runs in {len(groups)} groups.\n\n"
+            f"{count(sum(len(g.runs) for g in groups), 'finished run')} in "
+            f"{count(len(groups), 'group')}.\n\n"
             + notes
             + markdown_table(["Domain", "Algorithm", "budget", "n", "seeds", "runs"], rows)
             + (f"\n{extra}" if extra else "")

@@ -17,6 +17,7 @@ from sasgen.report.runs import ALGO_LABELS, DOMAIN_LABELS, Group
 from sasgen.report.stats import holm, mean_se, welch
 
 __all__ = [
+    "count",
     "SURROGATE_METRICS",
     "budget_text",
     "comparable",
@@ -57,6 +58,11 @@ def budget_text(group: Group) -> str:
     budgets = group.budgets
     text = ", ".join("?" if b is None else str(b) for b in budgets)
     return f"{text} (pooled)" if len(budgets) > 1 else text
+
+
+def count(n: int, noun: str) -> str:
+    """``1 run``, ``2 runs``: a count with its noun in the right number."""
+    return f"{n} {noun}" if n == 1 else f"{n} {noun}s"
 
 
 def fmt_mean_se(mean: float, se: float, digits: int = 2) -> str:

@@ -19,7 +19,7 @@ import logging
 import math
 import os
 import time
-from collections.abc import Iterator, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from typing import Any
 
 import numpy as np
@@ -331,11 +331,15 @@ class SurrogateModel:
                 )
         return values
 
-    def train(self, dataset: SurrogateDataset) -> dict[str, Any]:
+    def train(self, dataset: SurrogateDataset,
+              on_step: Callable[[int, int], None] | None = None) -> dict[str, Any]:
         """Trains on the WHOLE dataset (`docs/surrogate.md` §3); warm start unless configured off.
 
         Args:
             dataset: All successful evaluations so far.
+            on_step: Called after each optimizer step with ``(steps done, steps this round)``,
+                both networks together (the progress bar's training phase); no effect on the
+                training itself.
 
         Returns:
             Losses and counts: ``occ_loss`` / ``pred_loss`` (mean batch loss of the last epoch),
@@ -379,6 +383,9 @@ class SurrogateModel:
         pred_fwd = (functools.partial(predict_forward, self.pred_net)
                     if fast and isinstance(self.pred_net, PredictNet) else self.pred_net)
         grid_pred = None
+        steps_total = len(self._batch_sizes(n)) * (
+            pred_epochs + (occ_epochs if self.occ_net is not None else 0))
+        steps = 0
         if self.occ_net is not None:
             grids = torch.as_tensor(dataset.grids, device=self.device)
             kl = nn.KLDivLoss(reduction="batchmean")
@@ -391,6 +398,9 @@ class SurrogateModel:
                     self.occ_opt.zero_grad(set_to_none=True)
                     loss.backward()
                     self.occ_opt.step()
+                    steps += 1
+                    if on_step is not None:
+                        on_step(steps, steps_total)
                 self._record(out, "occ", epoch,
                              self._check_losses(losses, "occupancy", epoch, good))
             self.occ_net.eval()
@@ -415,6 +425,9 @@ class SurrogateModel:
                 self.pred_opt.zero_grad(set_to_none=True)
                 loss.backward()
                 self.pred_opt.step()
+                steps += 1
+                if on_step is not None:
+                    on_step(steps, steps_total)
             self._record(out, "pred", epoch, self._check_losses(losses, "downstream", epoch, good))
         self._eval()
 
@@ -428,6 +441,12 @@ class SurrogateModel:
         out["batches_per_epoch"] = len(self._batch_sizes(n))
         out["time_s"] = time.perf_counter() - t0
         return out
+
+    def training_rows(self, n: int) -> int:
+        """Rows one :meth:`train` call on ``n`` samples visits, both networks together (its
+        cost grows with it: the ETA of :mod:`sasgen.algorithms.projection`)."""
+        occ, pred = self._epochs(n)
+        return n * (pred + (occ if self.occ_net is not None else 0))
 
     def _epochs(self, n: int) -> tuple[int, int]:
         """Epochs of the two networks this round: the configured ones, raised to whole epochs
