@@ -47,6 +47,12 @@ def test_multirun_creates_parent_with_two_children(tmp_path, launcher):
     assert [r.data.tags["threads"] for r in children] == [str(expected)] * 2
     assert all(r.data.tags["threads_source"] == "launcher" for r in children)
     assert (tmp_path / "multi" / "mlflow_parent_run_id").read_text().strip() == parents[0].info.run_id
+    # The closing summary: one line per job, in job order, with its result and status.
+    summary = proc.stdout[proc.stdout.index("sweep: 2 jobs, 2 finished"):].splitlines()[1:3]
+    qd = {r.data.tags["seed"]: r.data.metrics["archive/qd_score"] for r in children}
+    for num, seed in enumerate(("1", "2")):
+        assert summary[num].startswith(f"  #{num} algo=random domain=teleop seed={seed} ")
+        assert f"QD-score {qd[seed]:.2f}" in summary[num] and summary[num].endswith("FINISHED")
 
 
 def test_slurm_preset_composes_to_the_submitit_slurm_launcher():
