@@ -10,15 +10,13 @@ folder, there as well.
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import os
 import shutil
 from pathlib import Path
 
 import pytest
-
-from sasgen.inspect.explore import ExploreConfig, explore, main
-from sasgen.report.config import parse_args
 
 CHROMIUM_ARGS = ["--no-sandbox", "--disable-gpu", "--disable-background-networking",
                  "--disable-component-update", "--disable-sync", "--no-first-run"]
@@ -32,21 +30,23 @@ def _find_chromium() -> str | None:
     return "/usr/bin/chromium" if os.access("/usr/bin/chromium", os.X_OK) else None
 
 
-@pytest.fixture(scope="session")
-def chromium() -> str:
-    """Path of the system Chromium (installed by ``.ci/run``; README, "Tests")."""
-    path = _find_chromium()
-    if path is None:
-        pytest.skip("Chromium is not installed (apt-get install -y chromium; .ci/run does it)")
-    return path
+CHROMIUM = _find_chromium()
+# Checked at collection: a missing browser skips at once, before the run store is built.
+pytestmark = [
+    pytest.mark.skipif(CHROMIUM is None, reason="Chromium is not installed "
+                       "(apt-get install -y chromium; .ci/run does it)"),
+    pytest.mark.skipif(importlib.util.find_spec("playwright") is None,
+                       reason="Playwright is not installed (pip install -e '.[dev]')"),
+]
 
 
 @pytest.fixture(scope="session")
-def browser(chromium):
-    sync_api = pytest.importorskip(
-        "playwright.sync_api", reason="Playwright is not installed (pip install -e '.[dev]')")
+def browser():
+    """The system Chromium (installed by ``.ci/run``; README, "Tests") under Playwright."""
+    from playwright import sync_api
+
     with sync_api.sync_playwright() as pw:
-        b = pw.chromium.launch(executable_path=chromium, args=CHROMIUM_ARGS, headless=True)
+        b = pw.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS, headless=True)
         yield b
         b.close()
 
@@ -83,7 +83,9 @@ def _num(text: str) -> float:
     return float(text.split()[0])
 
 
-def test_click_a_cell_shows_its_scenario_offline(store, browser, tmp_path):
+def test_click_a_cell_shows_its_scenario_offline(browser, store, tmp_path):
+    from sasgen.inspect.explore import main  # imported here: a skip costs no sasgen import
+
     run_id = store.runs[("random", "teleop", 1)]
     out = tmp_path / "explorer"
     # The tiny run of the store fixture, then the explorer through its command line.
@@ -139,9 +141,10 @@ def test_click_a_cell_shows_its_scenario_offline(store, browser, tmp_path):
     page.close()
 
 
-def test_mismatch_banner(store, browser, tmp_path):
+def test_mismatch_banner(browser, store, tmp_path):
     """A page whose model counts a mismatch says so in its banner and on the scenario."""
-    from sasgen.inspect.explore import write_page
+    from sasgen.inspect.explore import ExploreConfig, explore, write_page
+    from sasgen.report.config import parse_args
 
     run_id = store.runs[("random", "teleop", 2)]
     outcome = explore(parse_args(ExploreConfig, "explore", [
