@@ -29,7 +29,8 @@ __all__ = ["ALGORITHM_DEPENDENT_KEYS", "SearchAlgorithm", "FailureRecord", "FAIL
 ALGORITHM_DEPENDENT_KEYS = (
     "algo.num_emitters", "algo.batch_size", "algo.ranker", "algo.selection_rule",
     "algo.restart_rule", "algo.lr", "algo.grad_opt", "algo.normalize_grad", "algo.zero_parent",
-    "algo.inner_itrs", "algo.initial_sols", "algo.downsample", "algo.extra", "surrogate",
+    "algo.inner_itrs", "algo.initial_sols", "algo.downsample", "algo.evals_per_itr", "algo.extra",
+    "surrogate",
     "domain.x0", "domain.sigma0", "domain.map_elites", "domain.downsample_dims",
 )
 

@@ -27,7 +27,7 @@ from sasgen.config import choice, require, surrogate_settings
 from sasgen.domains.base import Domain, ScenarioResult
 from sasgen.eval.base import Evaluator
 from sasgen.qd.archives import make_scheduler_archive
-from sasgen.qd.downsample import downsample_elites
+from sasgen.qd.downsample import downsample_elites, evaluation_batch
 from sasgen.qd.emitters import cma_emitters
 from sasgen.qd.fast import single_blas_thread
 from sasgen.surrogates.errors import prediction_errors
@@ -36,7 +36,7 @@ __all__ = ["DSAS", "SAS", "SurrogateAssistedSearch", "surrogate_errors"]
 
 #: Keys of the surrogate-assisted outer loop.
 SURROGATE_KEYS = ("surrogate", "algo.inner_itrs", "algo.initial_sols", "algo.downsample",
-                  "domain.downsample_dims")
+                  "algo.evals_per_itr", "domain.downsample_dims")
 #: Keys of DSAS's gradient arborescence emitters.
 DSAS_KEYS = ("algo.lr", "algo.grad_opt", "algo.normalize_grad", "algo.zero_parent")
 
@@ -128,6 +128,9 @@ class SurrogateAssistedSearch(SearchAlgorithm):
         a = cfg.algo
         require(a.inner_itrs > 0, "algo.inner_itrs", f"must be > 0, got {a.inner_itrs}")
         require(a.initial_sols > 0, "algo.initial_sols", f"must be > 0, got {a.initial_sols}")
+        per_itr = a.get("evals_per_itr")
+        require(per_itr is None or per_itr > 0, "algo.evals_per_itr",
+                f"must be > 0 or null (the paper's rule: one per downsample block), got {per_itr}")
         require(cfg.surrogate is not None, "surrogate",
                 "the surrogate algorithms need a surrogate config (surrogate=occupancy|mlp)")
         settings = surrogate_settings(cfg.surrogate)
@@ -171,7 +174,9 @@ class SurrogateAssistedSearch(SearchAlgorithm):
 
         picks = downsample_elites(self.surrogate_archive, self.domain.downsample_dims, self.rng) \
             if self.algo_cfg.downsample else self._all_elites()
-        solutions = picks["solution"][: self.remaining]
+        per_itr = self.algo_cfg.get("evals_per_itr")
+        solutions = evaluation_batch(picks, self.surrogate_archive,
+                                     None if per_itr is None else int(per_itr))[: self.remaining]
         metrics["surrogate/picks"] = float(len(picks["solution"]))
         if len(picks["solution"]):
             self.costs["picks"] = float(len(picks["solution"]))
@@ -191,7 +196,7 @@ class SurrogateAssistedSearch(SearchAlgorithm):
         return metrics
 
     def _all_elites(self) -> dict[str, np.ndarray]:
-        return self.surrogate_archive.data(["solution", "objective", "measures"])
+        return self.surrogate_archive.data(["solution", "objective", "measures", "index"])
 
     def _train(self) -> dict[str, float]:
         from sasgen.surrogates import SurrogateError

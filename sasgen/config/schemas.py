@@ -140,6 +140,9 @@ class AlgoConfig:
     inner_itrs: int = 10_000
     initial_sols: int = 100
     downsample: bool = True
+    # Real evaluations per outer iteration: null = the paper's rule (one pick per downsample
+    # block); N = N per retrain (sasgen/qd/downsample.py evaluation_batch; docs/extending.md).
+    evals_per_itr: int | None = None
     # CMA-MAEGA zero-parent quirk (paper App. A; README, "Deviations").
     zero_parent: ZeroParent = ZeroParent.keep
     # Settings of an algorithm from outside the package (docs/extending.md §5); the built-in

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["block_index", "downsample_elites"]
+__all__ = ["block_index", "downsample_elites", "evaluation_batch"]
 
 
 def block_index(archive, index: np.ndarray, downsample_dims) -> np.ndarray:
@@ -51,7 +51,8 @@ def downsample_elites(
     if len(block) == 0:
         empty = np.empty(0)
         return {"solution": np.empty((0, archive.solution_dim)), "objective": empty,
-                "measures": np.empty((0, len(archive.dims))), "block": empty.astype(int)}
+                "measures": np.empty((0, len(archive.dims))), "block": empty.astype(int),
+                "index": empty.astype(int)}
     order = np.lexsort((data["index"], block))  # by block, ties by cell index: deterministic
     block_sorted = block[order]
     starts = np.flatnonzero(np.r_[True, block_sorted[1:] != block_sorted[:-1]])
@@ -62,4 +63,32 @@ def downsample_elites(
         "objective": data["objective"][picks],
         "measures": data["measures"][picks],
         "block": block[picks],
+        "index": data["index"][picks],
     }
+
+
+def evaluation_batch(picks: dict[str, np.ndarray], archive, n: int | None) -> np.ndarray:
+    """The solutions an outer iteration evaluates for real (``algo.evals_per_itr``).
+
+    ``n = None`` is the paper's rule: every downsample pick, in block order. Otherwise exactly
+    ``n`` solutions while the surrogate archive holds that many elites: the downsample picks
+    first, by predicted objective (highest first; ties in block order), cut to ``n``; then, if
+    fewer than ``n``, the archive's other elites by predicted objective (ties by cell index).
+    No random draw is made, so the run's generator is unaffected.
+
+    Args:
+        picks: :func:`downsample_elites` of ``archive``.
+        archive: The surrogate archive.
+        n: Real evaluations per outer iteration, or ``None``.
+    """
+    if n is None:
+        return picks["solution"]
+    order = np.argsort(-picks["objective"], kind="stable")[:n]
+    chosen = picks["solution"][order]
+    if len(chosen) >= n:
+        return chosen
+    data = archive.data(["solution", "objective", "index"])
+    rest = ~np.isin(data["index"], picks["index"])
+    idx, obj, sol = data["index"][rest], data["objective"][rest], data["solution"][rest]
+    more = np.lexsort((idx, -obj))[: n - len(chosen)]
+    return np.concatenate([chosen, sol[more]], axis=0)

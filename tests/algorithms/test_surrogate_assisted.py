@@ -93,3 +93,22 @@ def test_progress_bar_is_silent_without_a_terminal():
     assert not bar.active
     bar.update(3, qd=1.0)
     bar.close()
+
+
+def test_evals_per_itr_sets_the_real_evaluations_of_every_outer_iteration(tmp_path):
+    """algo.evals_per_itr=N: after the initial scenarios every outer iteration evaluates N
+    (the last one what the budget leaves), more than the downsample blocks give here."""
+    from sasgen.config import ConfigError
+
+    result, mem = _run(tmp_path, ["algo=sas", "domain=teleop", "budget=64", "seed=3",
+                                  "algo.evals_per_itr=15", "domain.downsample_dims=[2,2]",
+                                  "algo.inner_itrs=30", "surrogate.training.epochs=20"])
+    batches = [m["evals/batch"] for _, m in mem.metrics if "evals/batch" in m]
+    picks = [m["surrogate/picks"] for _, m in mem.metrics if "surrogate/picks" in m]
+    elites = [m["surrogate_archive/num_elites"] for _, m in mem.metrics
+              if "surrogate_archive/num_elites" in m]
+    assert min(elites) >= 15  # the top-up had elites enough: exactly 15 each time
+    assert batches == [24, 15, 15, 10] and max(picks) <= 4
+    assert result.algorithm.evals == 64
+    with pytest.raises(ConfigError, match="algo.evals_per_itr"):
+        _run(tmp_path, ["algo=sas", "algo.evals_per_itr=0"], "bad")

@@ -60,3 +60,36 @@ def test_same_seed_same_picks():
     a = downsample_elites(_filled_archive(), (5, 4), np.random.default_rng(7))
     b = downsample_elites(_filled_archive(), (5, 4), np.random.default_rng(7))
     np.testing.assert_array_equal(a["solution"], b["solution"])
+
+
+def _rows(solutions):
+    return {tuple(np.round(s, 12)) for s in solutions}
+
+
+def test_evaluation_batch_keeps_the_paper_rule_cuts_and_tops_up_by_predicted_objective():
+    from sasgen.qd.downsample import evaluation_batch
+
+    archive = _filled_archive()
+    picks = downsample_elites(archive, (5, 4), np.random.default_rng(1))
+    k = len(picks["solution"])
+    assert 5 < k < archive.stats.num_elites
+    # None: the paper's rule, every pick in block order (the same array).
+    assert evaluation_batch(picks, archive, None) is picks["solution"]
+    # Fewer: the picks with the highest predicted objective.
+    few = evaluation_batch(picks, archive, 5)
+    best = np.argsort(-picks["objective"], kind="stable")[:5]
+    np.testing.assert_array_equal(few, picks["solution"][best])
+    # More: every pick, then the other elites by predicted objective, never one twice.
+    n = k + 7
+    many = evaluation_batch(picks, archive, n)
+    assert len(many) == n and len(_rows(many)) == n
+    assert _rows(many[:k]) == _rows(picks["solution"])
+    data = archive.data(["solution", "objective"])
+    others = ~np.isin(np.arange(len(data["objective"])), [
+        int(np.flatnonzero(np.all(np.isclose(data["solution"], s), axis=1))[0])
+        for s in picks["solution"]])
+    top = np.argsort(-data["objective"][others], kind="stable")[:7]
+    assert _rows(many[k:]) == _rows(data["solution"][others][top])
+    # Past the archive's elites: all of them, once each.
+    everything = evaluation_batch(picks, archive, 10_000)
+    assert len(everything) == archive.stats.num_elites == len(_rows(everything))
