@@ -40,10 +40,10 @@ _KEYS = (
 )
 
 _EXAMPLES = (
-    ("python -m sasgen experiment=cpu_preset algo=dsas domain=collab1 seed=1",
-     "DSAS with the CPU preset: 2,000 evaluations in minutes, no GPU needed"),
-    ("python -m sasgen algo=cma_mae domain=teleop budget=600",
-     "a baseline, 600 evaluations"),
+    ("python -m sasgen experiment=cpu_preset algo=dsas domain=<name> seed=1",
+     "DSAS with the CPU preset on a domain of the list above: 2,000 evaluations in minutes"),
+    ("python -m sasgen algo=cma_mae budget=600",
+     "a baseline on the default domain, 600 evaluations"),
     ("python -m sasgen -m algo=random,cma_mae seed=1,2 budget=300",
      "a sweep of 4 runs, nested under one MLflow parent run"),
     ("python -m sasgen hydra.searchpath=[file://DIR/conf] domain=<name>",
