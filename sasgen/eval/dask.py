@@ -242,21 +242,30 @@ class DaskEvaluator(Evaluator):
             limit = 1.5 * self._timeout_s * self._chunk * per_worker + 2.0
         self._wait(futures, limit)
         not_done = {f for f in futures if not f.done()}
-        results: list[ScenarioResult] = []
+        per_chunk: list[list[ScenarioResult]] = []
+        failed: list[tuple[int, int, BaseException]] = []
         stuck_workers: set[str] = set()
-        for i, fut in zip(bounds, futures):
+        for k, (i, fut) in enumerate(zip(bounds, futures)):
             chunk = solutions[i : i + self._chunk]
             if fut in not_done:
                 processing = self.client.processing()
                 stuck_workers.update(w for w, keys in processing.items() if fut.key in keys)
                 fut.cancel()
-                results.extend(ScenarioResult.failure(
-                    f"timeout: chunk ran past {limit:.0f} s", scenario=s) for s in chunk)
+                per_chunk.append([ScenarioResult.failure(
+                    f"timeout: chunk ran past {limit:.0f} s", scenario=s) for s in chunk])
                 continue
             try:
-                results.extend(fut.result())
+                per_chunk.append(fut.result())
             except Exception as exc:  # noqa: BLE001 - e.g. a worker killed too often
-                results.extend(self._one_by_one(chunk, seeds[i : i + self._chunk], record, exc))
+                per_chunk.append([])
+                failed.append((k, i, exc))
+        # Failed chunks are re-run once every result is fetched: a result stays on the worker
+        # that computed it, and a crash in the re-runs would lose it (recomputed beside the
+        # crash, even failed as KilledWorker with it).
+        for k, i, exc in failed:
+            per_chunk[k] = self._one_by_one(solutions[i : i + self._chunk],
+                                            seeds[i : i + self._chunk], record, exc)
+        results = [r for rs in per_chunk for r in rs]
         if stuck_workers:
             log.warning("restarting hung Dask workers %s", sorted(stuck_workers))
             try:

@@ -114,11 +114,18 @@ def test_dask_matches_local_and_survives_faults(tmp_path):
 
 def test_dask_segfault_fails_only_its_own_scenario():
     """One scenario that segfaults every worker it runs on (KilledWorker) fails alone: the
-    other scenarios of its chunk are re-run one by one and keep their true results."""
+    other scenarios of its chunk are re-run one by one and keep their true results.
+
+    Each crash restarts a worker, and a re-run on a fresh worker pays its start-up (imports,
+    PyBullet world); on a loaded machine that takes many times its quiet few seconds. The
+    scenario time limit (a guard here: nothing should time out) is therefore scaled by what
+    a fresh process takes on this machine now (:func:`_fresh_process_s`).
+    """
     cfg = compose_config(["domain=teleop"]).domain
     sols = _six_scenarios()
     serial = SerialEvaluator(domain_cfg=cfg, isolation="none").evaluate(sols, np.arange(6))
-    with DaskEvaluator(domain_cfg=cfg, n_workers=2, chunk_size=3, timeout_s=20.0) as ev:
+    timeout_s = max(20.0, 5 * _fresh_process_s(cfg, sols[:1]))
+    with DaskEvaluator(domain_cfg=cfg, n_workers=2, chunk_size=3, timeout_s=timeout_s) as ev:
         # on every worker, also the ones started after a crash
         ev.client.register_worker_callbacks(functools.partial(poison_teleop, "segfault", 0.6123))
         results = ev.evaluate(sols, np.arange(6))
@@ -126,6 +133,15 @@ def test_dask_segfault_fails_only_its_own_scenario():
     assert "worker error" in results[2].reason
     for i in (0, 1, 3, 4, 5):
         assert results[i].objective == serial[i].objective
+
+
+def _fresh_process_s(domain_cfg, solutions) -> float:
+    """Seconds a fresh evaluation process takes to start and evaluate ``solutions`` on this
+    machine now (spawn, imports, domain): the calibration of the load-dependent limits."""
+    t0 = time.perf_counter()
+    with SerialEvaluator(domain_cfg=domain_cfg, isolation="process") as ev:
+        assert all(r.ok for r in ev.evaluate(solutions, np.arange(len(solutions))))
+    return time.perf_counter() - t0
 
 
 def _six_scenarios():
