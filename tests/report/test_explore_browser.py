@@ -4,8 +4,9 @@ Drives Debian's ``chromium`` through Playwright's Python API (``executable_path`
 own browser downloads are never used). Chromium is a system package of the install, not of the
 tests: ``.ci/run`` installs it (``apt-get install -y chromium``) before the README's test
 command. Where it is missing, or Playwright is not installed (``pip install -e ".[dev]"``), the
-tests are skipped with the reason. Screenshots go to pytest's temporary folder and, when ``SASGEN_TEST_ARTIFACTS`` names a
-folder, there as well.
+tests are skipped with the reason at collection, before anything slow (the run store, sasgen's
+imports). Screenshots go to pytest's temporary folder and, when ``SASGEN_TEST_ARTIFACTS`` names
+a folder, there as well.
 """
 
 from __future__ import annotations
