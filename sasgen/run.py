@@ -342,6 +342,7 @@ def run(
     finally:
         if previous_sigterm is not None:
             signal.signal(signal.SIGTERM, previous_sigterm)
+        algo.close()
         progress.close()
         tracker.set_tags({"status": status.lower()})
         tracker.finish(status)

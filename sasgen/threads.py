@@ -98,20 +98,27 @@ def job_threads(explicit: int | None = None, *, launcher: Any = None,
 
 
 def apply_threads(n: int) -> None:
-    """Sizes torch's intra-op pool and the process's BLAS / OpenMP pools to ``n`` threads.
+    """Sizes the pools of a job with ``n`` threads: ONE torch and BLAS thread in this process,
+    ``n`` for its evaluation children.
 
-    Child processes (Dask workers, DataLoader workers) inherit the pool sizes through the
+    The search process (the surrogate's training and inference, the emitters' linear algebra)
+    always runs single-threaded, whatever ``n`` is: a multi-threaded reduction rounds
+    differently at every pool size, and a surrogate run's archive follows every rounding of its
+    training, so a thread count that followed the machine or the launcher would change the
+    archive (README, "Threads"; ``tests/test_threads.py``). The job's ``n`` CPUs
+    go to ``eval=local``'s ``n`` evaluation children, each of which is deterministic per
+    scenario. Child processes (Dask workers, DataLoader workers) inherit ``n`` through the
     ``OMP_NUM_THREADS`` family unless those are already set.
     """
     import torch
     from threadpoolctl import threadpool_limits
 
     n = max(1, int(n))
-    torch.set_num_threads(n)
-    threadpool_limits(limits=n)
+    torch.set_num_threads(1)
+    threadpool_limits(limits=1)
     for key in _POOL_ENV:
         os.environ.setdefault(key, str(n))
-    log.debug("threads: %d", n)
+    log.debug("threads: %d (search process: 1)", n)
 
 
 def cpu_model() -> str:

@@ -54,6 +54,8 @@ ALGOS = {
     "cma_mae": ["algo=cma_mae", "algo.num_emitters=2", "algo.batch_size=5"],
     "sas": ["algo=sas", *_SURROGATE],
     "dsas": ["algo=dsas", *_SURROGATE],
+    # the retrain of iteration 3 on runs in a second process (algo.pipeline)
+    "dsas_pipeline": ["algo=dsas", *_SURROGATE, "algo.pipeline=process"],
 }
 KILL_AT = 2
 
@@ -72,6 +74,7 @@ def test_resume_after_k_iterations_matches_uninterrupted(tmp_path, name):
     run_dir = tmp_path / "killed"
     run_dir.mkdir()
     save_checkpoint(run_dir, {"algo": algo.state_dict(), "run_id": None, "fingerprint": config_fingerprint(cfg)})
+    algo.close()
     del algo  # the process ends here: only the checkpoint on disk goes on
 
     resumed = run(compose_config(overrides + [f"resume={run_dir}"]),

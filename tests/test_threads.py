@@ -47,16 +47,23 @@ def test_available_cpus_reads_affinity_and_cgroup_quota(tmp_path, monkeypatch):
     assert T.available_cpus() == 4
 
 
-def test_apply_threads_sizes_torch_and_blas():
-    from threadpoolctl import threadpool_info
+def test_apply_threads_keeps_the_search_process_single_threaded(monkeypatch):
+    """Whatever the job's thread count, torch and BLAS run one thread in the search process
+    (a pool size would change the surrogate's rounding, so the archive); the count goes to
+    the evaluation children's pool variables."""
+    from threadpoolctl import threadpool_info, threadpool_limits
 
     before = torch.get_num_threads()
+    for key in T._POOL_ENV:
+        monkeypatch.delenv(key, raising=False)
     try:
-        T.apply_threads(1)
+        T.apply_threads(4)
         assert torch.get_num_threads() == 1
         assert all(p["num_threads"] == 1 for p in threadpool_info())
+        assert all(os.environ[key] == "4" for key in T._POOL_ENV)
     finally:
-        T.apply_threads(before)
+        torch.set_num_threads(before)
+        threadpool_limits(limits=before)
 
 
 @pytest.mark.parametrize("value", [0, -2])
@@ -68,3 +75,33 @@ def test_bad_thread_count_is_a_config_error(value):
     cfg = compose_config([f"threads={value}"])
     with pytest.raises(ConfigError, match="threads"):
         validate(cfg)
+
+
+@pytest.mark.parametrize("algo", ["sas", "dsas"])
+def test_the_thread_count_does_not_change_a_surrogate_archive(tmp_path, algo):
+    """A short SAS / DSAS run gives the same archive at threads=1 and threads=2 (the count
+    sizes the evaluation children; the surrogate's training and inference stay on one
+    thread, so their rounding does not follow the machine or the launcher)."""
+    import pandas as pd
+    from support import compose_config
+
+    from sasgen.run import run
+
+    def archive(threads):
+        cfg = compose_config([f"algo={algo}", "domain=teleop", "budget=90", "seed=5",
+                              f"threads={threads}", "algo.inner_itrs=15", "algo.initial_sols=40",
+                              "surrogate.training.epochs=2", "surrogate.training.min_steps=40",
+                              "surrogate.training.standardize_targets=true", "device=cpu",
+                              "surrogate.inference.dtype=float32", "eval=local",
+                              "progress=false", "tracking.enabled=false", "checkpoint=false"])
+        result = run(cfg, output_dir=tmp_path / f"t{threads}")
+        df = pd.DataFrame(result.algorithm.final_archive.data(return_type="pandas"))
+        return df.sort_values("index").reset_index(drop=True)
+
+    before = torch.get_num_threads()
+    try:
+        one, two = archive(1), archive(2)
+    finally:
+        torch.set_num_threads(before)
+    assert len(one) > 20
+    pd.testing.assert_frame_equal(one, two)

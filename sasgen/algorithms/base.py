@@ -144,6 +144,10 @@ class SearchAlgorithm(abc.ABC):
                              f"(unknown entries {sorted(unknown)})")
         self.__dict__.update(state)
 
+    def close(self) -> None:
+        """Releases what the algorithm started (a process, a pool); the run calls it once,
+        at its end, finished or not. The search state stays usable."""
+
     def __getstate__(self) -> dict:
         state = self.__dict__.copy()
         state["domain"] = None

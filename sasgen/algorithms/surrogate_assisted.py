@@ -30,13 +30,15 @@ from sasgen.qd.archives import make_scheduler_archive
 from sasgen.qd.downsample import downsample_elites, evaluation_batch
 from sasgen.qd.emitters import cma_emitters
 from sasgen.qd.fast import single_blas_thread
+from sasgen.qd.patience import BlockPatience
 from sasgen.surrogates.errors import prediction_errors
 
 __all__ = ["DSAS", "SAS", "SurrogateAssistedSearch", "surrogate_errors"]
 
 #: Keys of the surrogate-assisted outer loop.
 SURROGATE_KEYS = ("surrogate", "algo.inner_itrs", "algo.initial_sols", "algo.downsample",
-                  "algo.evals_per_itr", "domain.downsample_dims")
+                  "algo.evals_per_itr", "algo.inner_patience", "algo.inner_tol", "algo.pipeline",
+                  "domain.downsample_dims")
 #: Keys of DSAS's gradient arborescence emitters.
 DSAS_KEYS = ("algo.lr", "algo.grad_opt", "algo.normalize_grad", "algo.zero_parent")
 
@@ -112,8 +114,14 @@ class SurrogateAssistedSearch(SearchAlgorithm):
                        "empty_archive_fallbacks": 0}
         self.device = str(device)
         self._iteration_start = 0.0
+        self._trainer = None  # algo.pipeline's BackgroundTrainer, started on first use
 
-    _NOT_STATE = SearchAlgorithm._NOT_STATE + ("_iteration_start",)
+    _NOT_STATE = SearchAlgorithm._NOT_STATE + ("_iteration_start", "_trainer")
+
+    def __getstate__(self) -> dict:
+        state = super().__getstate__()
+        state["_trainer"] = None
+        return state
 
     #: Whether the inner loop uses surrogate gradients (DSAS, CMA-MAEGA).
     dqd: bool = False
@@ -131,6 +139,11 @@ class SurrogateAssistedSearch(SearchAlgorithm):
         per_itr = a.get("evals_per_itr")
         require(per_itr is None or per_itr > 0, "algo.evals_per_itr",
                 f"must be > 0 or null (the paper's rule: one per downsample block), got {per_itr}")
+        patience = a.get("inner_patience")
+        require(patience is None or patience > 0, "algo.inner_patience",
+                f"must be > 0 or null (always algo.inner_itrs), got {patience}")
+        tol = float(a.get("inner_tol", 0.01))
+        require(math.isfinite(tol) and tol >= 0, "algo.inner_tol", f"must be >= 0, got {tol}")
         require(cfg.surrogate is not None, "surrogate",
                 "the surrogate algorithms need a surrogate config (surrogate=occupancy|mlp)")
         settings = surrogate_settings(cfg.surrogate)
@@ -164,8 +177,14 @@ class SurrogateAssistedSearch(SearchAlgorithm):
             return metrics
 
         self._iteration_start = t0 = time.perf_counter()
-        metrics.update(self._train())
-        metrics["time/train_s"] = time.perf_counter() - t0
+        # algo.pipeline: retrain beside this inner loop, one outer iteration stale (the first
+        # retrain runs before its inner loop, as in the paper).
+        ahead = str(self.algo_cfg.get("pipeline", "off")) != "off" and self.model.rounds > 0
+        if ahead:
+            self._background().submit(self.model, self.dataset)
+        else:
+            metrics.update(self._train())
+            metrics["time/train_s"] = time.perf_counter() - t0
 
         t0 = time.perf_counter()
         inner = self._inner_loop()
@@ -191,9 +210,40 @@ class SurrogateAssistedSearch(SearchAlgorithm):
         metrics.update(surrogate_errors(predicted, results, domain=self.domain,
                                         final_archive=self.final_archive))
         self.dataset.add_results(self.domain, solutions, results)
+        if ahead:
+            t0 = time.perf_counter()
+            metrics.update(self._take_background())
+            metrics["time/train_wait_s"] = time.perf_counter() - t0
         metrics.update(self.batch_metrics(results))
         metrics.update({f"surrogate/total_{k}": float(v) for k, v in self.totals.items()})
         return metrics
+
+    def _background(self):
+        from sasgen.algorithms.pipeline import BackgroundTrainer
+
+        if self._trainer is None:
+            self._trainer = BackgroundTrainer(
+                inline=str(self.algo_cfg.get("pipeline")) == "inline")
+        return self._trainer
+
+    def _take_background(self) -> dict[str, float]:
+        """The retrain started at this outer iteration's start: its model replaces the one
+        the inner loop used (a failed retrain keeps it, counted)."""
+        model, losses, error = self._trainer.result()
+        if error is not None:
+            self.totals["train_failures"] += 1
+            log.error("surrogate training failed, keeping the previous weights: %s", error)
+            return {"surrogate/train_failed": 1.0}
+        self.model = model.to(self.device)
+        out = self._train_metrics(losses)
+        out["time/train_s"] = float(losses.get("time_s", 0.0))
+        return out
+
+    def close(self) -> None:
+        """Stops the background trainer of ``algo.pipeline=process``, if one was started."""
+        if self._trainer is not None:
+            self._trainer.close()
+            self._trainer = None
 
     def _all_elites(self) -> dict[str, np.ndarray]:
         return self.surrogate_archive.data(["solution", "objective", "measures", "index"])
@@ -209,9 +259,12 @@ class SurrogateAssistedSearch(SearchAlgorithm):
             self.totals["train_failures"] += 1
             log.error("surrogate training failed, keeping the previous weights: %s", exc)
             return {"surrogate/train_failed": 1.0}
+        return self._train_metrics(losses)
+
+    def _train_metrics(self, losses: dict[str, Any]) -> dict[str, float]:
         if not losses.get("skipped"):
             self.costs["train_row_s"] = losses["time_s"] / max(
-                1, self.model.training_rows(len(self.dataset)))
+                1, self.model.training_rows(int(losses["n_samples"])))
         return {f"surrogate/{k}": float(v) for k, v in losses.items()
                 if isinstance(v, (int, float)) and math.isfinite(v)}
 
@@ -246,7 +299,7 @@ class SurrogateAssistedSearch(SearchAlgorithm):
             # pyribs warns on every tell while the surrogate archive is still empty (all
             # predictions below threshold_min); that is expected early on.
             warnings.filterwarnings("ignore", message=".*was empty before adding solutions.*")
-            nonfinite = self._run_inner(scheduler, scorer)
+            nonfinite, done = self._run_inner(scheduler, scorer)
         zero = sum(getattr(e, "zero_parent_events", 0) for e in scheduler.emitters)
         self.totals["zero_parent"] += zero
         stats = self.surrogate_archive.stats
@@ -254,23 +307,35 @@ class SurrogateAssistedSearch(SearchAlgorithm):
             "surrogate_archive/num_elites": float(stats.num_elites),
             "surrogate_archive/coverage": float(stats.coverage),
             "surrogate_archive/qd_score": float(stats.qd_score),
+            "inner/iterations": float(done),
             "inner/zero_parent_events": float(zero),
             "inner/nonfinite_predictions": float(nonfinite),
             "inner/restarts": float(sum(getattr(e, "restarts", 0) for e in scheduler.emitters)),
         }
 
-    def _run_inner(self, scheduler: Scheduler, scorer) -> int:
-        """``inner_itrs`` iterations of ask (+ DQD ask) -> surrogate -> tell; returns #non-finite."""
+    def _run_inner(self, scheduler: Scheduler, scorer) -> tuple[int, int]:
+        """Up to ``inner_itrs`` iterations of ask (+ DQD ask) -> surrogate -> tell, fewer when
+        ``inner_patience`` stops the loop; returns (#non-finite predictions, #iterations)."""
         nonfinite, total = 0, int(self.algo_cfg.inner_itrs)
+        patience = self.algo_cfg.get("inner_patience")
+        watch = None if patience is None else BlockPatience(
+            archive=scheduler.archive, downsample_dims=self.domain.downsample_dims,
+            patience=int(patience),
+            tol=float(self.algo_cfg.get("inner_tol", 0.01)) * self.domain.objective_norm)
         t0 = time.perf_counter()
         self.report_phase("inner", 0, total)
+        done = 0
         for i in range(total):
             nonfinite += self._inner_step(scheduler, scorer)
-            self.report_phase("inner", i + 1, total)
-            if i + 1 == PROJECT_AFTER_INNER and not self.costs.get("projected"):
+            done = i + 1
+            self.report_phase("inner", done, total)
+            if done == PROJECT_AFTER_INNER and not self.costs.get("projected"):
                 self._log_projection()
-        self.costs["inner_s"] = (time.perf_counter() - t0) / max(1, total)
-        return nonfinite
+            if watch is not None and watch.update():
+                break
+        self.costs["inner_s"] = (time.perf_counter() - t0) / max(1, done)
+        self.costs["inner_itrs"] = float(done)
+        return nonfinite, done
 
     def _inner_step(self, scheduler: Scheduler, scorer) -> int:
         """One inner iteration (`docs/algorithms.md` §5); returns the number of non-finite predictions."""
@@ -304,7 +369,8 @@ class SurrogateAssistedSearch(SearchAlgorithm):
                 1, self.model.training_rows(len(self.dataset)))
         if eval_s is None or inner_s is None or row_s is None:
             return None
-        inner_itrs = int(self.algo_cfg.inner_itrs)
+        # The last inner loop's length: under inner_patience, fewer than inner_itrs.
+        inner_itrs = int(c.get("inner_itrs", self.algo_cfg.inner_itrs))
         left_s, left_evals = 0.0, self.budget - self.evals
         if phase == "train":
             left_s = (self._phase[2] - self._phase[1]) * row_s * self.model.training_rows(

@@ -60,6 +60,14 @@ class ZeroParent(Choice):
     skip = "skip"  # keep the solution point (a fix, named in the README's deviations)
 
 
+class Pipeline(Choice):
+    """Where the surrogate retrains (``algo.pipeline``; sasgen/algorithms/pipeline.py)."""
+
+    off = "off"  # before the inner loop, on the newest data (the paper)
+    process = "process"  # beside the inner loop in a second process, one outer iteration stale
+    inline = "inline"  # the same stale schedule in this process (the reference of `process`)
+
+
 class GradOpt(Choice):
     """Optimizer of the DSAS gradient arborescence."""
 
@@ -143,6 +151,15 @@ class AlgoConfig:
     # Real evaluations per outer iteration: null = the paper's rule (one pick per downsample
     # block); N = N per retrain (sasgen/qd/downsample.py evaluation_batch; docs/extending.md).
     evals_per_itr: int | None = None
+    # Inner-loop patience (sasgen/qd/patience.py): stop an inner loop after this many inner
+    # iterations in a row in which no downsample block was newly occupied and no block's best
+    # prediction rose by more than inner_tol * domain.objective_norm; null = always inner_itrs
+    # (the paper). inner_itrs stays the cap.
+    inner_patience: int | None = None
+    inner_tol: float = 0.01
+    # Retrain beside the inner loop on the second core, one outer iteration stale
+    # (sasgen/algorithms/pipeline.py): off (the paper) | process | inline.
+    pipeline: Pipeline = Pipeline.off
     # CMA-MAEGA zero-parent quirk (paper App. A; README, "Deviations").
     zero_parent: ZeroParent = ZeroParent.keep
     # Settings of an algorithm from outside the package (docs/extending.md §5); the built-in
@@ -249,6 +266,14 @@ class SurrogateTraining:
     # CPU-setting levers (README, "CPU preset"); the paper's training has both off.
     standardize_targets: bool = False  # learn per-output z-scores of [objective/N, m1, m2]
     min_steps: int = 0  # raise the epochs of a retrain to at least this many optimizer steps
+    # A fixed step budget instead of epochs (README, "Fast preset"): every retrain makes
+    # exactly `steps` optimizer steps on the predictor and `occ_steps` (null = steps) on the
+    # occupancy net, whatever the dataset's size; null = the epoch rule above. Each batch draws
+    # `new_share` of its rows from the evaluations added since the last retrain (with
+    # replacement), the rest from all the data in shuffled passes.
+    steps: int | None = None
+    occ_steps: int | None = None
+    new_share: float = 0.0
     # Exact cheaper layer forms in training (sasgen/surrogates/fast_train.py); false = the
     # modules' own forward (same function, other float rounding).
     fast_layers: bool = True

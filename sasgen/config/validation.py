@@ -96,6 +96,12 @@ def surrogate_settings(cfg: Mapping[str, Any] | None = None) -> dict[str, Any]:
     for key in ("epochs", "occ_epochs", "pred_epochs", "min_steps"):
         v = train[key]
         require(v is None or v >= 0, f"surrogate.training.{key}", f"must be >= 0, got {v}")
+    for key in ("steps", "occ_steps"):
+        v = train[key]
+        require(v is None or v >= 1, f"surrogate.training.{key}",
+                f"must be >= 1 or null (the epoch rule), got {v}")
+    require(0.0 <= train["new_share"] <= 1.0, "surrogate.training.new_share",
+            f"must be in [0, 1], got {train['new_share']}")
     for key in ("lr", "occ_lr", "pred_lr"):
         v = train[key]
         require(v is None or v > 0, f"surrogate.training.{key}", f"must be > 0, got {v}")

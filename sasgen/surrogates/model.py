@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import copy
 import functools
+import itertools
 import logging
 import math
 import os
@@ -46,6 +47,9 @@ __all__ = [
 ]
 
 logger = logging.getLogger(__name__)
+
+#: Optimizer steps per loss check of a fixed-step round (``training.steps``).
+STEP_CHUNK = 50
 
 
 class SurrogateError(RuntimeError):
@@ -125,6 +129,7 @@ class SurrogateModel:
         self.generator = torch.Generator(device="cpu")
         self.generator.manual_seed(self.seed)
         self.rounds = 0  # completed train() calls
+        self.trained_rows = 0  # dataset rows at the end of the last train() call
         # Output de-standardization (training.standardize_targets); None = raw targets.
         self.target_shift: torch.Tensor | None = None
         self.target_scale: torch.Tensor | None = None
@@ -383,16 +388,16 @@ class SurrogateModel:
         pred_fwd = (functools.partial(predict_forward, self.pred_net)
                     if fast and isinstance(self.pred_net, PredictNet) else self.pred_net)
         grid_pred = None
-        steps_total = len(self._batch_sizes(n)) * (
-            pred_epochs + (occ_epochs if self.occ_net is not None else 0))
+        occ_steps, pred_steps = self._round_steps(n)
+        steps_total = pred_steps + (occ_steps if self.occ_net is not None else 0)
         steps = 0
         if self.occ_net is not None:
             grids = torch.as_tensor(dataset.grids, device=self.device)
             kl = nn.KLDivLoss(reduction="batchmean")
             self.occ_net.train()
-            for epoch in range(1, occ_epochs + 1):
+            for epoch, batches in enumerate(self._passes(n, "occ", occ_epochs), start=1):
                 losses = []
-                for idx in self._batches(n):
+                for idx in batches:
                     loss = kl(occ_fwd(x[idx]), grids[idx])
                     losses.append(loss.detach())
                     self.occ_opt.zero_grad(set_to_none=True)
@@ -413,9 +418,9 @@ class SurrogateModel:
 
         mse = nn.MSELoss()
         self.pred_net.train()
-        for epoch in range(1, pred_epochs + 1):
+        for epoch, batches in enumerate(self._passes(n, "pred", pred_epochs), start=1):
             losses = []
-            for idx in self._batches(n):
+            for idx in batches:
                 if grid_pred is not None:
                     pred = pred_fwd(x[idx], grid_pred[idx])
                 else:
@@ -437,16 +442,69 @@ class SurrogateModel:
                 "surrogate weights became non-finite; restored the weights from before this round"
             )
         self.rounds += 1
+        self.trained_rows = n
         self.rebuild_fast()
         out["batches_per_epoch"] = len(self._batch_sizes(n))
+        out["steps"] = float(steps)
         out["time_s"] = time.perf_counter() - t0
         return out
 
     def training_rows(self, n: int) -> int:
         """Rows one :meth:`train` call on ``n`` samples visits, both networks together (its
-        cost grows with it: the ETA of :mod:`sasgen.algorithms.projection`)."""
+        cost grows with it under the epoch rule: the ETA of :mod:`sasgen.algorithms.projection`)."""
+        if self.cfg["training"]["steps"] is not None:
+            occ, pred = self._round_steps(n)
+            return min(self.batch_size, n) * (pred + (occ if self.occ_net is not None else 0))
         occ, pred = self._epochs(n)
         return n * (pred + (occ if self.occ_net is not None else 0))
+
+    def _round_steps(self, n: int) -> tuple[int, int]:
+        """Optimizer steps of the occupancy net and the predictor in one :meth:`train` call."""
+        train = self.cfg["training"]
+        if train["steps"] is not None:
+            occ = train["occ_steps"] if train["occ_steps"] is not None else train["steps"]
+            return int(occ), int(train["steps"])
+        occ, pred = self._epochs(n)
+        per_epoch = len(self._batch_sizes(n))
+        return per_epoch * occ, per_epoch * pred
+
+    def _passes(self, n: int, stage: str, epochs: int) -> Iterator[Iterator[torch.Tensor]]:
+        """One network's index batches of this round, in passes (one loss check each): the
+        ``epochs`` shuffled epochs of :meth:`_batches`; under ``training.steps``, chunks of
+        :data:`STEP_CHUNK` batches of :meth:`_sampled_batches` (``stage``: occ | pred)."""
+        if self.cfg["training"]["steps"] is None:
+            for _ in range(epochs):
+                yield self._batches(n)
+            return
+        occ, pred = self._round_steps(n)
+        steps = occ if stage == "occ" else pred
+        sampler = self._sampled_batches(n)
+        for start in range(0, steps, STEP_CHUNK):
+            yield itertools.islice(sampler, min(STEP_CHUNK, steps - start))
+
+    def _sampled_batches(self, n: int) -> Iterator[torch.Tensor]:
+        """Endless index batches of a fixed-step round (``training.steps``).
+
+        Each batch has ``min(batch_size, n)`` rows: ``new_share`` of them drawn with
+        replacement from the rows added since the last round (the new evaluations,
+        oversampled), the rest taken in order from shuffled passes over all ``n`` rows. Every
+        draw comes from the model's generator.
+        """
+        bs = min(self.batch_size, n)
+        new = n - min(self.trained_rows, n)
+        k_new = min(bs, round(float(self.cfg["training"]["new_share"]) * bs)) if new else 0
+        k_all = bs - k_new
+        perm, pos = torch.randperm(n, generator=self.generator), 0
+        while True:
+            parts = []
+            if k_all:
+                if pos + k_all > n:
+                    perm, pos = torch.randperm(n, generator=self.generator), 0
+                parts.append(perm[pos : pos + k_all])
+                pos += k_all
+            if k_new:
+                parts.append(n - new + torch.randint(new, (k_new,), generator=self.generator))
+            yield torch.cat(parts).to(self.device, non_blocking=True)
 
     def _epochs(self, n: int) -> tuple[int, int]:
         """Epochs of the two networks this round: the configured ones, raised to whole epochs
@@ -490,6 +548,7 @@ class SurrogateModel:
             "objective_norm": self.objective_norm,
             "seed": self.seed,
             "rounds": self.rounds,
+            "trained_rows": self.trained_rows,
             "pred_net": self.pred_net.state_dict(),
             "pred_opt": self.pred_opt.state_dict(),
             "generator": self.generator.get_state(),
@@ -518,6 +577,7 @@ class SurrogateModel:
             self.occ_opt.load_state_dict(state["occ_opt"])
         self.generator.set_state(state["generator"].clone().cpu())
         self.rounds = int(state.get("rounds", self.rounds))
+        self.trained_rows = int(state.get("trained_rows", 0))
         if state.get("target_scale") is not None:
             self.target_shift = state["target_shift"].to(self.device).float()
             self.target_scale = state["target_scale"].to(self.device).float()

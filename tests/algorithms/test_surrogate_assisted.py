@@ -112,3 +112,16 @@ def test_evals_per_itr_sets_the_real_evaluations_of_every_outer_iteration(tmp_pa
     assert result.algorithm.evals == 64
     with pytest.raises(ConfigError, match="algo.evals_per_itr"):
         _run(tmp_path, ["algo=sas", "algo.evals_per_itr=0"], "bad")
+
+
+def test_inner_patience_ends_inner_loops_early(tmp_path):
+    """algo.inner_patience=3: every inner loop stops once 3 iterations in a row change no
+    downsample block (sasgen/qd/patience.py), well before the cap of 300; the logged count
+    and the ETA's inner-loop length follow."""
+    result, mem = _run(tmp_path, ["algo=dsas", "domain=teleop", "budget=80", "seed=2",
+                                  "algo.inner_itrs=300", "algo.inner_patience=3",
+                                  "algo.inner_tol=0.05", "surrogate.training.min_steps=60",
+                                  "surrogate.training.standardize_targets=true"])
+    done = [m["inner/iterations"] for _, m in mem.metrics if "inner/iterations" in m]
+    assert done and all(3 <= d < 300 for d in done), str(done)
+    assert result.algorithm.costs["inner_itrs"] == done[-1]

@@ -460,3 +460,57 @@ def test_tf32_is_off_unless_asked_and_never_set_for_the_cpu():
         assert (conv.fp32_precision, matmul.fp32_precision) == ("tf32", "tf32")
     finally:
         conv.fp32_precision, matmul.fp32_precision = old
+
+
+STEP_CFG = {"training": {"steps": 7, "occ_steps": 3, "batch_size": 16, "new_share": 0.5}}
+
+
+@pytest.mark.parametrize("n", [40, 400])
+def test_fixed_steps_do_not_grow_with_the_dataset(n):
+    """training.steps: exactly 7 predictor and 3 occupancy steps a retrain, at 40 rows as at
+    400, reported step by step; the rows visited (the ETA's unit) follow."""
+    model = make(cfg=STEP_CFG)
+    seen = []
+    out = model.train(dataset(n=n), on_step=lambda done, total: seen.append((done, total)))
+    assert out["steps"] == 10
+    assert seen == [(i, 10) for i in range(1, 11)]
+    assert model.training_rows(n) == 16 * 10
+    assert model.trained_rows == n
+
+
+def test_fixed_step_batches_oversample_the_new_rows():
+    """new_share=0.5 of batch 16: 8 rows drawn from the rows added since the last retrain
+    (with replacement), 8 from shuffled passes over all rows, which visit every row once
+    before any twice."""
+    model = make(cfg=STEP_CFG)
+    model.trained_rows = 50
+    sampler = model._sampled_batches(60)
+    batches = [next(sampler) for _ in range(7)]  # 7 x 8 = 56 <= 60: one pass, no repeat
+    assert all(len(b) == 16 for b in batches)
+    assert all(bool((b[8:] >= 50).all()) for b in batches)
+    passed = torch.cat([b[:8] for b in batches])
+    assert len(set(passed.tolist())) == len(passed)
+    model.trained_rows = 60  # nothing new: the whole batch comes from all rows
+    assert all(len(set(b.tolist())) == 16 for b in [next(model._sampled_batches(60))])
+
+
+def test_fixed_steps_are_deterministic_and_resume_exactly():
+    """Same seed, same weights; a model restored from a mid-run state_dict (trained_rows
+    included) trains the next round as the uninterrupted one does."""
+    a, b = make(cfg=STEP_CFG), make(cfg=STEP_CFG)
+    a.train(dataset(n=40))
+    b.train(dataset(n=40))
+    assert all(torch.equal(v, weights(b)[k]) for k, v in weights(a).items())
+    state = copy.deepcopy(a.state_dict())
+    a.train(dataset(n=60))
+    c = make(cfg=STEP_CFG)
+    c.load_state_dict(state)
+    assert c.trained_rows == 40
+    c.train(dataset(n=60))
+    assert all(torch.equal(v, weights(c)[k]) for k, v in weights(a).items())
+
+
+@pytest.mark.parametrize("bad", [{"steps": 0}, {"occ_steps": -1}, {"new_share": 1.5}])
+def test_fixed_step_settings_are_checked(bad):
+    with pytest.raises(ConfigError, match="surrogate.training"):
+        make(cfg={"training": bad})
