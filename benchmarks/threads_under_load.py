@@ -1,11 +1,18 @@
 """Surrogate scoring on a loaded machine: torch's default pool vs the job's own thread count.
 
     python benchmarks/threads_under_load.py [--load 1] [--rounds 5]
+    python benchmarks/threads_under_load.py --run [--load 1]     # whole short DSAS runs
 
 Starts ``--load`` busy processes (pure-Python spin loops, like another job on the machine),
 then times ``SurrogateScorer.score`` at batch 296 (one SAS inner iteration) with 1 thread, with
 torch's default (all cores) and with the count sasgen picks for a job (``sasgen.threads``), in
 alternating rounds. Prints the best and median ms per call and the ratio to 1 thread.
+
+``--run`` times whole short runs instead (DSAS, teleop, ``experiment=fast``, 400 evaluations,
+seed 1) beside the busy processes: sasgen's rule (``threads`` = the job's CPUs, the search
+process on one thread), the earlier rule (torch's pool at the job's CPUs:
+``surrogate.inference.num_threads``) and ``threads=1``, and checks that the first and the last
+give the same archive.
 """
 
 from __future__ import annotations
@@ -28,12 +35,60 @@ def _spin(stop) -> None:
         x += 1
 
 
+def _runs(load: int) -> None:
+    """Whole short DSAS runs beside ``load`` busy processes (``--run``)."""
+    import pandas as pd
+    from support import compose_config
+
+    from sasgen.run import run
+    from sasgen.threads import available_cpus
+
+    cpus = available_cpus()
+    base = ["experiment=fast", "algo=dsas", "domain=teleop", "budget=400", "seed=1",
+            "progress=false", "tracking.enabled=false", "checkpoint=false"]
+    variants = {f"sasgen rule (threads={cpus}, search on 1)": [f"threads={cpus}"],
+                f"earlier rule (torch pool {cpus})": [f"threads={cpus}",
+                                                      f"surrogate.inference.num_threads={cpus}"],
+                "threads=1": ["threads=1"]}
+    stop = mp.Event()
+    procs = [mp.Process(target=_spin, args=(stop,), daemon=True) for _ in range(load)]
+    for p in procs:
+        p.start()
+    seconds, archives = {}, {}
+    try:
+        import tempfile
+
+        for label, extra in variants.items():
+            with tempfile.TemporaryDirectory() as tmp:
+                t0 = time.perf_counter()
+                result = run(compose_config(base + extra), output_dir=Path(tmp) / "run")
+                seconds[label] = time.perf_counter() - t0
+            df = pd.DataFrame(result.algorithm.final_archive.data(return_type="pandas"))
+            archives[label] = df.sort_values("index").reset_index(drop=True)
+    finally:
+        stop.set()
+        for p in procs:
+            p.join(timeout=5)
+    print(f"{cpus} CPUs, {load} busy process(es) beside the run; DSAS teleop experiment=fast, "
+          "400 evaluations")
+    one = seconds["threads=1"]
+    for label, s in seconds.items():
+        print(f"  {label:40s} {s:7.1f} s  ({s / one:.2f}x the threads=1 time)")
+    first, last = list(archives)[0], "threads=1"
+    same = archives[first].equals(archives[last])
+    print(f"  same archive, {first} and threads=1: {same}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--load", type=int, default=1, help="busy processes beside the scorer")
     ap.add_argument("--rounds", type=int, default=5)
     ap.add_argument("--calls", type=int, default=20)
+    ap.add_argument("--run", action="store_true", help="time whole short DSAS runs instead")
     args = ap.parse_args()
+    if args.run:
+        _runs(args.load)
+        return
 
     import torch
     from support import compose_config

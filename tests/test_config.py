@@ -215,3 +215,21 @@ def test_dsas_defaults_to_the_papers_zero_parent_behaviour():
     """algo.zero_parent defaults to keep (pyribs and the paper's runs); skip is an option."""
     assert compose_config(["algo=dsas"]).algo.zero_parent == "keep"
     assert compose_config(["algo=dsas", "algo.zero_parent=skip"]).algo.zero_parent == "skip"
+
+
+@pytest.mark.parametrize("algo", ["sas", "dsas"])
+def test_the_fast_preset_composes_with_its_levers_and_validates(algo):
+    """experiment=fast (README, "Fast preset"): the CPU preset's settings plus the four
+    levers, each at its measured value, and a config the run accepts."""
+    from support import compose_config
+
+    from sasgen.config import validate
+
+    cfg = compose_config(["experiment=fast", f"algo={algo}", "domain=teleop"])
+    validate(cfg)
+    t = cfg.surrogate.training
+    assert (t.steps, t.occ_steps, t.new_share, t.standardize_targets) == (80, 40, 0.5, True)
+    assert (cfg.algo.inner_itrs, cfg.algo.inner_patience, str(cfg.algo.pipeline)) == (
+        500, 10, "process")
+    assert str(cfg.surrogate.inference.dtype) == "float32"
+    assert cfg.tracking.experiment == compose_config([]).tracking.experiment
