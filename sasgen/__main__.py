@@ -40,8 +40,8 @@ _KEYS = (
 )
 
 _EXAMPLES = (
-    ("python -m sasgen experiment=cpu_preset algo=dsas domain=<name> seed=1",
-     "DSAS with the CPU preset on a domain of the list above: 2,000 evaluations in minutes"),
+    ("python -m sasgen experiment=fast algo=dsas domain=<name> seed=1",
+     "DSAS with the fast CPU preset on a domain of the list above: 2,000 evaluations in minutes"),
     ("python -m sasgen algo=cma_mae budget=600",
      "a baseline on the default domain, 600 evaluations"),
     ("python -m sasgen -m algo=random,cma_mae seed=1,2 budget=300",
@@ -87,8 +87,9 @@ def help_text() -> str:
     for cmd, what in _EXAMPLES:
         lines += [f"  {cmd}", f"      {what}"]
     lines += ["", "The paper's SAS/DSAS settings (10,000 inner iterations, 100 epochs) assume a GPU:",
-              "on a CPU a 10,000-evaluation run takes about a day; experiment=cpu_preset takes",
-              "minutes (README, \"CPU preset\").", "", "after a run:"]
+              "on a CPU a 10,000-evaluation run takes about a day; experiment=fast takes minutes",
+              "(README, \"Fast preset\"; experiment=cpu_preset is the earlier, slower one).", "",
+              "after a run:"]
     for cmd, what in _COMMANDS:
         lines += [f"  {cmd}", f"      {what}"]
     lines += ["", "more: --cfg job prints the composed config of the given overrides,",
@@ -163,7 +164,7 @@ def scale_notice(cfg: DictConfig, task_overrides: list[str]) -> None:
     total = inner_iterations_of_run(cfg)
     if total < PAPER_SCALE_INNER_ITERATIONS or not surrogate_runs_on_cpu(cfg):
         return
-    preset = shlex.join(["python", "-m", "sasgen", "experiment=cpu_preset",
+    preset = shlex.join(["python", "-m", "sasgen", "experiment=fast",
                          *[o for o in task_overrides
                            if not o.startswith(("experiment=", "budget=", "algo.inner_itrs="))]])
     print(f"sasgen: note: {cfg.algo.name} with {int(cfg.algo.inner_itrs):,} inner iterations per "

@@ -7,6 +7,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[1]
 #: Third-party lines that used to reach the terminal in every run.
 NOISE = ("pybullet build time", "argv[0]=", "INFO mlflow", "alembic", "Creating initial MLflow",
@@ -29,11 +31,11 @@ def test_help_lists_real_choices_and_examples(tmp_path):
     assert "powered by Hydra" not in text and "_schema" not in text
     assert "cma_mae, dsas, map_elites, random, sas" in text
     assert "collab1, collab1_human, collab2, teleop, teleop_blend" in text
-    assert "mlp, occupancy" in text and "dask, local" in text and "cpu_preset" in text
+    assert "mlp, occupancy" in text and "dask, local" in text and "experiment=fast" in text
     examples = text.split("examples:")[1].split("after a run:")[0].splitlines()
     assert sum(line.strip().startswith("python -m sasgen") for line in examples) == 4
     assert "hydra.searchpath=[file://DIR/conf]" in text  # bringing a domain of your own
-    assert examples[1].strip().startswith("python -m sasgen experiment=cpu_preset algo=dsas")
+    assert examples[1].strip().startswith("python -m sasgen experiment=fast algo=dsas")
     for command in ("python -m sasgen.report", "python -m sasgen.inspect.explore run_id=<id>",
                     "python -m sasgen.inspect.replay run_id=<id>"):
         assert f"  {command}" in text
@@ -101,19 +103,22 @@ def test_paper_scale_on_a_cpu_says_so_projects_its_hours_and_names_the_preset(tm
     assert proc.returncode == 130, text[-3000:]
     (note,) = [x for x in lines if x.startswith("sasgen: note:")]
     assert "10,000 inner iterations per outer iteration (about 1,000,000 in all)" in note
-    assert note.rstrip().endswith("In minutes: python -m sasgen experiment=cpu_preset "
+    assert note.rstrip().endswith("In minutes: python -m sasgen experiment=fast "
                                   "algo=dsas domain=teleop device=cpu algo.initial_sols=20 seed=1")
     (projected,) = [x for x in lines if "projected: about" in x]
     hours = float(re.search(r"projected: about ([\d.]+) h for 10,000 evaluations", projected)[1])
-    assert hours > 1 and "experiment=cpu_preset runs in minutes" in projected
+    assert hours > 1 and "experiment=fast runs in minutes" in projected
     assert "Traceback" not in text
     assert [x for x in text.splitlines() if x.startswith("sasgen: SIGINT: stopped after outer "
                                                          "iteration 1 (20/10000 evaluations")]
 
 
-def test_the_preset_prints_no_paper_scale_note(tmp_path):
-    proc = _sasgen(["experiment=cpu_preset", "algo=sas", "domain=teleop", "budget=24",
-                    "algo.initial_sols=20", "algo.inner_itrs=3", "surrogate.training.min_steps=0",
-                    "surrogate.training.epochs=1", "tracking.enabled=false"], tmp_path)
+@pytest.mark.parametrize("preset", ["cpu_preset", "fast"])
+def test_the_presets_print_no_paper_scale_note(tmp_path, preset):
+    """At their own inner-loop length (no algo.inner_itrs override): below the paper's scale."""
+    proc = _sasgen([f"experiment={preset}", "algo=sas", "domain=teleop", "budget=24",
+                    "algo.initial_sols=20", "surrogate.training.min_steps=0",
+                    "surrogate.training.epochs=1", "surrogate.training.steps=5",
+                    "algo.inner_patience=2", "tracking.enabled=false"], tmp_path)
     assert proc.returncode == 0, proc.stderr[-3000:]
     assert "note:" not in proc.stderr + proc.stdout and "projected" not in proc.stdout

@@ -405,7 +405,7 @@ class SurrogateAssistedSearch(SearchAlgorithm):
                 f"{1 / self.phase_rate('inner'):.1f} inner iterations/s, "
                 f"{c['eval_s']:.3f} s per evaluation)")
         if total > 3600:
-            log.warning("%s; experiment=cpu_preset runs in minutes (README, \"CPU preset\")", what)
+            log.warning("%s; experiment=fast runs in minutes (README, \"Fast preset\")", what)
         else:
             log.info("%s", what)
 
