@@ -67,10 +67,17 @@ class BackgroundTrainer:
         if self.inline:
             self._pending = payload
             return
+        try:
+            self._pending = self._start().submit(retrain, payload)
+        except cf.process.BrokenProcessPool:  # its process died while idle: a new one
+            self._pool = None
+            self._pending = self._start().submit(retrain, payload)
+
+    def _start(self) -> cf.ProcessPoolExecutor:
         if self._pool is None:
             self._pool = cf.ProcessPoolExecutor(
                 max_workers=1, mp_context=mp.get_context("spawn"), initializer=_single_thread)
-        self._pending = self._pool.submit(retrain, payload)
+        return self._pool
 
     @property
     def pending(self) -> bool:
@@ -83,7 +90,13 @@ class BackgroundTrainer:
             raise RuntimeError("no retrain is running")
         if isinstance(job, bytes):
             return retrain(job)
-        return job.result()
+        try:
+            return job.result()
+        except cf.process.BrokenProcessPool as exc:
+            # The process died (killed, out of memory): a failed retrain, not a failed run;
+            # the next retrain starts a new process.
+            self._pool = None
+            return None, None, f"the background trainer process died ({exc})"
 
     def close(self) -> None:
         self._pending = None

@@ -2,12 +2,17 @@
 
 from __future__ import annotations
 
+import os
+import signal
+
+import numpy as np
 import pandas as pd
 import pytest
 from support import compose_config
 
+from sasgen.algorithms.pipeline import BackgroundTrainer
 from sasgen.run import run
-from sasgen.surrogates import SurrogateError, SurrogateModel
+from sasgen.surrogates import SurrogateDataset, SurrogateError, SurrogateModel
 from sasgen.tracking import MemorySink
 
 BASE = ["algo=dsas", "domain=teleop", "budget=120", "seed=2", "algo.inner_itrs=10",
@@ -60,3 +65,32 @@ def test_bad_pipeline_value_is_refused_with_its_key():
     with pytest.raises(ConfigCompositionException, match="algo.pipeline") as info:
         compose_config(BASE + ["algo.pipeline=threads"])
     assert "off, process, inline" in str(info.value.__cause__)
+
+
+def test_a_dead_trainer_process_is_a_counted_training_failure(tmp_path):
+    """The retrain's process killed mid-retrain (out of memory, a signal): that retrain comes
+    back as an error (the algorithm counts it and keeps its model, as for a diverged one) and
+    the next retrain gets a new process."""
+    model = SurrogateModel(solution_dim=9, occupancy_channels=1, objective_norm=10.0,
+                           cfg={"training": {"steps": 5, "batch_size": 8}}, device="cpu")
+    data = SurrogateDataset(solution_dim=9, occupancy_channels=1)
+    rng = np.random.default_rng(0)
+    grids = rng.random((16, 1, 32, 32))
+    data.add(rng.random((16, 9)), grids / grids.sum(axis=(2, 3), keepdims=True), rng.random((16, 3)))
+    trainer = BackgroundTrainer()
+    try:
+        trainer.submit(model, data)
+        trained, losses, error = trainer.result()
+        assert error is None and trained.rounds == 1 and losses["steps"] == 10
+        model.cfg["training"]["steps"] = 100_000  # a retrain still running at the kill
+        trainer.submit(model, data)
+        pid = next(iter(trainer._pool._processes))
+        os.kill(pid, signal.SIGKILL)
+        _, _, error = trainer.result()
+        assert error is not None and "died" in error
+        model.cfg["training"]["steps"] = 5
+        trainer.submit(model, data)  # a new process
+        trained, _, error = trainer.result()
+        assert error is None and trained.rounds == 1
+    finally:
+        trainer.close()
