@@ -21,19 +21,9 @@ import multiprocessing as mp
 import pickle
 from typing import Any
 
+from sasgen.threads import apply_threads
+
 __all__ = ["BackgroundTrainer", "retrain"]
-
-
-def _single_thread() -> None:
-    import torch
-
-    torch.set_num_threads(1)
-    try:
-        from threadpoolctl import threadpool_limits
-
-        threadpool_limits(limits=1)
-    except ImportError:  # pragma: no cover - threadpoolctl is a dependency
-        pass
 
 
 def retrain(payload: bytes) -> tuple[Any, dict[str, Any] | None, str | None]:
@@ -76,12 +66,9 @@ class BackgroundTrainer:
     def _start(self) -> cf.ProcessPoolExecutor:
         if self._pool is None:
             self._pool = cf.ProcessPoolExecutor(
-                max_workers=1, mp_context=mp.get_context("spawn"), initializer=_single_thread)
+                max_workers=1, mp_context=mp.get_context("spawn"), initializer=apply_threads,
+                initargs=(1,))
         return self._pool
-
-    @property
-    def pending(self) -> bool:
-        return self._pending is not None
 
     def result(self) -> tuple[Any, dict[str, Any] | None, str | None]:
         """Waits for the retrain: ``(trained model, losses, error)`` as :func:`retrain`."""

@@ -41,14 +41,17 @@ class BlockPatience:
         self.tol = float(tol)
         self.best = np.full(int(np.prod(self.downsample_dims)), -np.inf)
         self.still = 0  # inner iterations in a row without a change
+        # The block of every archive cell, once: update() runs after every inner iteration.
+        self._cell_block = block_index(archive, np.arange(int(np.prod(archive.dims))),
+                                       self.downsample_dims)
 
     def block_bests(self) -> np.ndarray:
         """Best predicted objective of every downsample block (-inf where empty)."""
         data = self.archive.data(["objective", "index"])
         best = np.full_like(self.best, -np.inf)
         if len(data["index"]):
-            blocks = block_index(self.archive, data["index"], self.downsample_dims)
-            np.maximum.at(best, blocks, np.asarray(data["objective"], dtype=np.float64))
+            np.maximum.at(best, self._cell_block[data["index"]],
+                          np.asarray(data["objective"], dtype=np.float64))
         return best
 
     def update(self) -> bool:
