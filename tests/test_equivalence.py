@@ -77,6 +77,11 @@ def _overrides(algo: str, domain: str, seed: int = 3) -> list[str]:
 
 
 CASES = {f"{a}-{d}": _overrides(a, d) for d in BUDGETS for a in ALGOS}
+# The fix for two goals in one human-MDP cell (docs/deviations.md §14) turned one failed
+# scenario of map_elites-collab1 into an outcome, so that recording was remade; under the
+# reference's rule the run still gives the archive recorded before the fix.
+CASES["map_elites-collab1-reference"] = [*_overrides("map_elites", "collab1"),
+                                          "domain.shared_goal_cell=error"]
 # A run that differs from a recorded one in its seed only: its archive must differ.
 CHANGED = ("map_elites-teleop", "map_elites-teleop-seed4")
 RUNS = {**CASES, CHANGED[1]: _overrides("map_elites", "teleop", seed=4)}

@@ -277,9 +277,18 @@ def test_repair_failure_is_a_failed_result() -> None:
     assert r.info["repair_ok"] is False
 
 
-def test_two_goals_in_one_mdp_cell_fail(collab1_domain) -> None:
-    r = collab1_domain.evaluate(SAME_CELL, seed=0)
+def test_two_goals_in_one_mdp_cell_fail_under_the_reference_rule() -> None:
+    r = make_domain({"shared_goal_cell": "error"}).evaluate(SAME_CELL, seed=0)
     assert not r.ok and "no goal cell" in r.reason
+    assert r.info["repair_status"] == "valid_input"
+
+
+def test_two_goals_in_one_mdp_cell_simulate(collab1_domain) -> None:
+    """The default rule (docs/deviations.md §14): the human finishes both goals of the shared
+    cell and the episode ends without a timeout."""
+    r = collab1_domain.evaluate(SAME_CELL, seed=0, record=True)
+    assert r.ok, r.reason
+    assert not r.info["timed_out"] and 0 < r.objective < collab1_domain.max_time
     assert r.info["repair_status"] == "valid_input"
 
 

@@ -123,11 +123,43 @@ def test_next_location_steers_to_neighbour_centres(mdp: HumanMDP) -> None:
     np.testing.assert_allclose(mdp.next_location(GOALS[1] + 0.001, 1), GOALS[1])
 
 
-def test_two_goals_in_one_cell_raise_scenario_error(mdp: HumanMDP) -> None:
-    goals = np.array([[0.6, 0.05], [0.605, 0.03], [0.2, 0.6]])
-    assert mdp.real_to_grid(goals[0]) == mdp.real_to_grid(goals[1])  # premise: one cell
+SHARED = np.array([[0.6, 0.05], [0.605, 0.03], [0.2, 0.6]])
+
+
+def test_two_goals_in_one_cell_raise_scenario_error_under_the_reference_rule(mdp: HumanMDP) -> None:
+    assert mdp.real_to_grid(SHARED[0]) == mdp.real_to_grid(SHARED[1])  # premise: one cell
     with pytest.raises(ScenarioError, match="no goal cell"):
-        HumanMDP(goals=goals)
+        HumanMDP(goals=SHARED, shared_goal_cell="error")
+
+
+def test_two_goals_in_one_cell_keep_each_grids_own_goal_cell() -> None:
+    """The fix (surprise 16): each grid's goal cell is its own goal's; the others' cells are
+    obstacles exactly as in the reference, and the values are the reference VI's."""
+    shared = HumanMDP(goals=SHARED)
+    cell = shared.real_to_grid(SHARED[0])
+    for gi in range(3):
+        assert int(np.sum(shared.cell_types[gi] == GOAL)) == 1
+    assert shared.cell_types[0][cell] == GOAL and shared.cell_types[1][cell] == GOAL
+    assert shared.cell_types[2][cell] == OBSTACLE
+    for gi in (0, 1):
+        values, _, iters = _reference_soft_vi(shared, gi)
+        np.testing.assert_allclose(shared.values[gi], values, atol=1e-12)
+        assert shared.iterations[gi] == iters
+    # Both goals are reachable: the policy walks from the start into their common cell and
+    # then returns each goal's own position.
+    np.testing.assert_allclose(shared.next_location(SHARED[0] + 0.001, 0), SHARED[0])
+    np.testing.assert_allclose(shared.next_location(SHARED[0] + 0.001, 1), SHARED[1])
+
+
+def test_goals_in_distinct_cells_give_the_same_grids_under_both_rules(mdp: HumanMDP) -> None:
+    reference = HumanMDP(goals=GOALS, shared_goal_cell="error")
+    np.testing.assert_array_equal(mdp.cell_types, reference.cell_types)
+    np.testing.assert_array_equal(mdp.values, reference.values)
+
+
+def test_unknown_shared_goal_cell_rule_is_refused() -> None:
+    with pytest.raises(ValueError, match="shared_goal_cell must be one of own_goal, error"):
+        HumanMDP(goals=GOALS, shared_goal_cell="later_wins")
 
 
 def test_non_convergence_raises_scenario_error() -> None:

@@ -33,6 +33,10 @@ collision_schedule: bounded
 # human search (App. G.2): reference = (dst² + dv²)², the released code's double square;
 # single = dst² + dv²
 human_penalty: reference
+# Two repaired goals in one human-MDP cell (the MIQP keeps 0.05 m, a cell is 0.0513 m wide):
+# own_goal: each goal's grid keeps its own goal cell, so the scenario simulates (a fix,
+# docs/deviations.md §14); error: the reference, the scenario fails (docs/domains.md §4.4)
+shared_goal_cell: own_goal
 # The human's UserBot command order. Its target is the next MDP cell at the hand's own height
 # (z = 0.96), so both orders give the same command; the released one is kept.
 user_command: drop_z_first

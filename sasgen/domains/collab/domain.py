@@ -61,7 +61,8 @@ from sasgen.domains.workspace import (
 from sasgen.repair import MIQPRepair
 
 __all__ = ["OCCUPANCY_LO", "OCCUPANCY_HI", "CollabDomain", "CollabMeasures", "CollabObjective",
-           "CollabSettings", "CollisionSchedule", "HumanPenalty", "RepairSettings"]
+           "CollabSettings", "CollisionSchedule", "HumanPenalty", "RepairSettings",
+           "SharedGoalCell"]
 
 
 class CollabMeasures(Choice):
@@ -83,6 +84,13 @@ class CollisionSchedule(Choice):
 
     bounded = "bounded"  # skip link pairs that provably cannot touch (exact, faster)
     every_tick = "every_tick"  # every pair after every executed twist
+
+
+class SharedGoalCell(Choice):
+    """Two repaired goals in one MDP cell (`docs/domains.md` §4.4, surprise 16)."""
+
+    own_goal = "own_goal"  # each goal's grid keeps its own goal cell (the fix; deviations §14)
+    error = "error"  # the reference: the later write wins, value iteration fails, an error
 
 
 class HumanPenalty(Choice):
@@ -115,6 +123,7 @@ class CollabSettings(DomainSettings):
     self_collision: bool = MISSING
     collision_schedule: CollisionSchedule = MISSING  # sasgen/domains/collab/collision.py
     human_penalty: HumanPenalty = MISSING
+    shared_goal_cell: SharedGoalCell = MISSING
     user_command: UserCommand = MISSING
     repair: RepairSettings = dataclasses.field(default_factory=RepairSettings)
 
@@ -207,6 +216,7 @@ class CollabDomain(Domain):
         self.collision_schedule = CollisionSchedule(cfg.collision_schedule).value
         self.human_penalty_reference = HumanPenalty(cfg.human_penalty) is HumanPenalty.reference
         self.user_command = UserCommand(cfg.user_command)
+        self.shared_goal_cell = SharedGoalCell(cfg.shared_goal_cell)
         cap = self.max_time
         if self.objective_kind is CollabObjective.team_performance:
             self.objective = Objective(
@@ -280,7 +290,8 @@ class CollabDomain(Domain):
 
         t0 = _time.perf_counter()
         try:
-            mdp = HumanMDP(goals=repair.positions, inverse_temperature=temperature)
+            mdp = HumanMDP(goals=repair.positions, inverse_temperature=temperature,
+                           shared_goal_cell=self.shared_goal_cell.value)
         except ScenarioError as exc:
             return ScenarioResult.failure(f"scenario error: {exc}", scenario=repaired, info=info)
         finally:

@@ -13,9 +13,14 @@ Reference behaviours kept on purpose (`docs/domains.md` §6):
   effective cell width ``(hi − lo) / dims`` (0.05135 × 0.05119 m), :meth:`HumanMDP.center_of_cell`
   the nominal 0.05 m (surprise 3).
 * The obstacle "radius" is in metres (surprise 4).
-* Goal cells are written in goal index order, so when two goals share a cell one grid has no goal
-  cell and its value iteration cannot converge (surprise 16); this is detected up front and raised
-  as the same :class:`~sasgen.domains.base.ScenarioError` (see :meth:`HumanMDP._solve`).
+* Two goals in one cell (surprise 16; the MIQP keeps goals 0.05 m apart, the cells are 0.0513 m
+  wide). The reference writes the goal cells in goal index order, so the later write wins and one
+  grid has no goal cell: its value iteration cannot converge and the scenario is an error. By
+  default (``shared_goal_cell="own_goal"``, a named fix: `docs/deviations.md` §14) each goal's
+  own cell is its grid's goal cell whatever the other goals mark, so every repaired scenario
+  simulates; this changes nothing for scenarios whose goals lie in different cells.
+  ``shared_goal_cell="error"`` keeps the reference's outcome, detected up front and raised as
+  the same :class:`~sasgen.domains.base.ScenarioError` (see :meth:`HumanMDP._solve`).
 * The stochastic policy samples a new action on every call (40 × per second, jittery motion), and
   ``c + Δ_a`` is not bounds-checked. The reference used the unseeded global NumPy RNG; here the
   caller passes a :class:`numpy.random.Generator` (seeded per evaluation).
@@ -40,7 +45,12 @@ __all__ = [
     "HUMAN",
     "MDPParams",
     "HumanMDP",
+    "SHARED_GOAL_CELL_RULES",
 ]
+
+#: What a goal grid's cell is when two goals share it (surprise 16): ``own_goal`` (the grid's
+#: goal, the fix) or ``error`` (the reference: the later write wins, the scenario errors).
+SHARED_GOAL_CELL_RULES: tuple[str, ...] = ("own_goal", "error")
 
 #: The 8 moves in the reference's index order (§4.4).
 ACTIONS: np.ndarray = np.array(
@@ -138,10 +148,13 @@ class HumanMDP:
         inverse_temperature: Softmax inverse temperature T (1000 in the main experiments; the
             paper's "temperature 0.001"); ``10**θ[9]`` in the human-search variant.
         params: Grid / reward / VI constants.
+        shared_goal_cell: Two goals in one cell: ``"own_goal"`` (each grid keeps its own goal
+            cell, the default) or ``"error"`` (the reference: a grid without a goal cell).
 
     Raises:
-        ScenarioError: a goal outside the grid, two goals in one cell (a grid without a goal
-            cell), or value iteration not converged after ``vi_max_iters`` iterations.
+        ScenarioError: a goal outside the grid, two goals in one cell under
+            ``shared_goal_cell="error"`` (a grid without a goal cell), or value iteration not
+            converged after ``vi_max_iters`` iterations.
 
     Attributes:
         dims: Grid dims ``[37, 42]``.
@@ -159,7 +172,14 @@ class HumanMDP:
         goals: np.ndarray,
         inverse_temperature: float = 1000.0,
         params: MDPParams = MDPParams(),
+        shared_goal_cell: str = "own_goal",
     ) -> None:
+        if shared_goal_cell not in SHARED_GOAL_CELL_RULES:
+            raise ValueError(
+                f"shared_goal_cell must be one of {', '.join(SHARED_GOAL_CELL_RULES)}, "
+                f"got {shared_goal_cell!r}"
+            )
+        self.shared_goal_cell = shared_goal_cell
         self.params = params
         self._grid = _grid(params)
         self.inverse_temperature = float(inverse_temperature)
@@ -214,12 +234,17 @@ class HumanMDP:
         if 0 <= sx < nx and 0 <= sy < ny:
             base[sx, sy] = HUMAN
         types = np.repeat(base[None], len(self.goals), axis=0)
+        for j, (cx, cy) in enumerate(self.goal_cells):
+            if not (0 <= cx < nx and 0 <= cy < ny):
+                raise ScenarioError(f"goal {j} at {self.goals[j]} is outside the MDP grid")
         for gi in range(len(self.goals)):
-            # Written in goal index order: with two goals in one cell the later write wins.
+            # The reference writes in goal index order: with two goals in one cell the later
+            # write wins. Cells no two goals share come out the same either way.
             for j, (cx, cy) in enumerate(self.goal_cells):
-                if not (0 <= cx < nx and 0 <= cy < ny):
-                    raise ScenarioError(f"goal {j} at {self.goals[j]} is outside the MDP grid")
                 types[gi, cx, cy] = GOAL if j == gi else OBSTACLE
+            if self.shared_goal_cell == "own_goal":
+                cx, cy = self.goal_cells[gi]
+                types[gi, cx, cy] = GOAL
         return types
 
     def _solve(self) -> None:
@@ -228,7 +253,7 @@ class HumanMDP:
         Per goal: ``V ← 0``; repeat ``Q = r + γ·V(s′)``, ``V′ = (logsumexp(T·Q) − ln 8) / T``,
         ``V′(goal) = 1``, ``Δ = mean_{non-goal} |V′ − V|``, ``V ← V′`` until ``Δ < 1e-3``.
 
-        A grid without a goal cell (two goals in one cell) is rejected before iterating: all its
+        A grid without a goal cell (two goals in one cell, ``shared_goal_cell="error"``) is rejected before iterating: all its
         rewards are negative and its values contract by γ = 0.9999 per iteration from 0 towards
         ≤ −100, so ``Δ ≥ ≈0.01·γ^k`` stays above 1e-3 for ~23 000 iterations — the 5000
         iteration limit is always hit, i.e. the reference raises RuntimeError in that case.
