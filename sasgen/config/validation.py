@@ -102,6 +102,13 @@ def surrogate_settings(cfg: Mapping[str, Any] | None = None) -> dict[str, Any]:
                 f"must be >= 1 or null (the epoch rule), got {v}")
     require(0.0 <= train["new_share"] <= 1.0, "surrogate.training.new_share",
             f"must be in [0, 1], got {train['new_share']}")
+    require(0.0 <= train["holdout"] < 1.0, "surrogate.training.holdout",
+            f"must be in [0, 1), got {train['holdout']}")
+    require(train["holdout"] == 0.0 or train["steps"] is not None, "surrogate.training.holdout",
+            "early stopping needs a fixed step budget (surrogate.training.steps): its steps "
+            "are the caps")
+    for key in ("holdout_every", "holdout_patience"):
+        require(train[key] >= 1, f"surrogate.training.{key}", f"must be >= 1, got {train[key]}")
     for key in ("lr", "occ_lr", "pred_lr"):
         v = train[key]
         require(v is None or v > 0, f"surrogate.training.{key}", f"must be > 0, got {v}")

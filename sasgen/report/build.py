@@ -18,6 +18,9 @@ artifacts ``report/`` of a new ``report`` run in the (first) experiment:
                                target QD-score per group (``time_to_target_runs.csv``: per run)
 ``qd_time_curves.png/.csv``    with ``target=...``: QD-score vs evaluations and vs wall time,
                                targets as horizontal lines (:mod:`~sasgen.report.time_to_target`)
+``at_evals.md`` / ``.csv``     with ``at_evals=[N, ...]``: QD-score, coverage and normalized
+                               QD-score at N evaluations inside longer runs, with the pairwise
+                               tests at N (:mod:`~sasgen.report.at_evals`)
 ``README.md``                  index of the above with the run list
 =============================  ==================================================================
 """
@@ -33,6 +36,7 @@ from pathlib import Path
 import pandas as pd
 from omegaconf import DictConfig, OmegaConf
 
+from sasgen.report.at_evals import at_evals_markdown, collect_at_histories, groups_at
 from sasgen.report.config import experiments_of
 from sasgen.report.curves import collect_curves, curves_frame, plot_curves
 from sasgen.report.domain_info import DomainInfo, domain_info
@@ -207,6 +211,20 @@ def _time_to_target(client, groups: Sequence[Group], specs: Sequence[TargetSpec]
     return files, df, machine
 
 
+def _at_evals(client, groups: Sequence[Group], budgets: Sequence[int], *, out: Path,
+              title: str, alpha: float) -> list[Path]:
+    """Writes the tables at equal real evaluations inside longer runs (``at_evals=``)."""
+    histories = collect_at_histories(client, groups)
+    tables, frames = [], []
+    for n in budgets:
+        at = groups_at(groups, n, histories)
+        qd, sig = qd_table(at), significance_table(at, alpha=alpha)
+        tables.append((n, qd, sig))
+        frames.append(qd.assign(at_evals=n))
+    md = at_evals_markdown(tables, experiment=title, alpha=alpha)
+    return _write_table(pd.concat(frames, ignore_index=True), md, out, "at_evals")
+
+
 def build_report(cfg: DictConfig, *, client=None) -> ReportOutcome:
     """Builds the report described by a :class:`~sasgen.report.config.ReportConfig`.
 
@@ -269,6 +287,9 @@ def build_report(cfg: DictConfig, *, client=None) -> ReportOutcome:
                              title=f"QD-score vs evaluations ({title})"))
     curves_frame(curves).to_csv(out / "qd_curves.csv", index=False)
     files.append(out / "qd_curves.csv")
+    at = [int(n) for n in cfg.get("at_evals", [])]
+    if at:
+        files += _at_evals(client, groups, at, out=out, title=title, alpha=float(cfg.alpha))
     ttt, summary = None, ""
     if specs:
         more, ttt, machine = _time_to_target(client, groups, specs, eval_curves=curves,

@@ -82,6 +82,9 @@ class ReportConfig(RunSelection):
             (``8915``), a group's mean final QD-score per domain (``cma_mae``) or its mean
             QD-score at N evaluations (``cma_mae@3000``); several as ``target=[cma_mae,8915]``
             (:mod:`sasgen.report.time_to_target`).
+        at_evals: Real-evaluation budgets N at which the QD-score, coverage and normalized
+            QD-score are tabled and tested inside longer runs (empty: none;
+            :mod:`sasgen.report.at_evals`), e.g. ``at_evals=[1000,2000]``.
     """
 
     grid_points: int = 200
@@ -91,6 +94,7 @@ class ReportConfig(RunSelection):
     pool_budgets: bool = False
     log_to_mlflow: bool = True
     target: List[str] = dataclasses.field(default_factory=list)
+    at_evals: List[int] = dataclasses.field(default_factory=list)
 
 
 @dataclasses.dataclass

@@ -388,6 +388,11 @@ class SurrogateModel:
         pred_fwd = (functools.partial(predict_forward, self.pred_net)
                     if fast and isinstance(self.pred_net, PredictNet) else self.pred_net)
         grid_pred = None
+        # Early stopping (training.holdout): rows held out of this round's batches.
+        split = self._holdout_split(n)
+        rows, held = split if split is not None else (None, None)
+        if held is not None:
+            out["holdout_rows"] = float(len(held))
         occ_steps, pred_steps = self._round_steps(n)
         steps_total = pred_steps + (occ_steps if self.occ_net is not None else 0)
         steps = 0
@@ -395,7 +400,8 @@ class SurrogateModel:
             grids = torch.as_tensor(dataset.grids, device=self.device)
             kl = nn.KLDivLoss(reduction="batchmean")
             self.occ_net.train()
-            for epoch, batches in enumerate(self._passes(n, "occ", occ_epochs), start=1):
+            stop = _EarlyStop(self.occ_net, self.cfg["training"]) if held is not None else None
+            for epoch, batches in enumerate(self._passes(n, "occ", occ_epochs, rows), start=1):
                 losses = []
                 for idx in batches:
                     loss = kl(occ_fwd(x[idx]), grids[idx])
@@ -408,6 +414,10 @@ class SurrogateModel:
                         on_step(steps, steps_total)
                 self._record(out, "occ", epoch,
                              self._check_losses(losses, "occupancy", epoch, good))
+                if stop is not None and stop.check(lambda: kl(occ_fwd(x[held]), grids[held])):
+                    break
+            if stop is not None:
+                out["occ_holdout_loss"], out["occ_steps_taken"] = stop.finish(), float(steps)
             self.occ_net.eval()
             # The frozen (eval-mode) occupancy net is row-independent, so its predictions can be
             # computed once instead of once per batch and epoch (same values).
@@ -418,7 +428,9 @@ class SurrogateModel:
 
         mse = nn.MSELoss()
         self.pred_net.train()
-        for epoch, batches in enumerate(self._passes(n, "pred", pred_epochs), start=1):
+        stop = _EarlyStop(self.pred_net, self.cfg["training"]) if held is not None else None
+        steps_before = steps
+        for epoch, batches in enumerate(self._passes(n, "pred", pred_epochs, rows), start=1):
             losses = []
             for idx in batches:
                 if grid_pred is not None:
@@ -434,6 +446,13 @@ class SurrogateModel:
                 if on_step is not None:
                     on_step(steps, steps_total)
             self._record(out, "pred", epoch, self._check_losses(losses, "downstream", epoch, good))
+            if stop is not None and stop.check(lambda: mse(
+                    pred_fwd(x[held], grid_pred[held]) if grid_pred is not None
+                    else pred_fwd(x[held]), y[held])):
+                break
+        if stop is not None:
+            out["pred_holdout_loss"] = stop.finish()
+            out["pred_steps_taken"] = float(steps - steps_before)
         self._eval()
 
         if not self._all_finite():
@@ -468,43 +487,75 @@ class SurrogateModel:
         per_epoch = len(self._batch_sizes(n))
         return per_epoch * occ, per_epoch * pred
 
-    def _passes(self, n: int, stage: str, epochs: int) -> Iterator[Iterator[torch.Tensor]]:
+    def _passes(self, n: int, stage: str, epochs: int,
+                rows: torch.Tensor | None = None) -> Iterator[Iterator[torch.Tensor]]:
         """One network's index batches of this round, in passes (one loss check each): the
         ``epochs`` shuffled epochs of :meth:`_batches`; under ``training.steps``, chunks of
-        :data:`STEP_CHUNK` batches of :meth:`_sampled_batches` (``stage``: occ | pred)."""
+        :data:`STEP_CHUNK` batches of :meth:`_sampled_batches` (``stage``: occ | pred), or of
+        ``training.holdout_every`` batches of the training ``rows`` under early stopping."""
         if self.cfg["training"]["steps"] is None:
             for _ in range(epochs):
                 yield self._batches(n)
             return
         occ, pred = self._round_steps(n)
         steps = occ if stage == "occ" else pred
-        sampler = self._sampled_batches(n)
-        for start in range(0, steps, STEP_CHUNK):
-            yield itertools.islice(sampler, min(STEP_CHUNK, steps - start))
+        chunk = STEP_CHUNK if rows is None else int(self.cfg["training"]["holdout_every"])
+        sampler = self._sampled_batches(n, rows)
+        for start in range(0, steps, chunk):
+            yield itertools.islice(sampler, min(chunk, steps - start))
 
-    def _sampled_batches(self, n: int) -> Iterator[torch.Tensor]:
+    def _sampled_batches(self, n: int,
+                         rows: torch.Tensor | None = None) -> Iterator[torch.Tensor]:
         """Endless index batches of a fixed-step round (``training.steps``).
 
-        Each batch has ``min(batch_size, n)`` rows: ``new_share`` of them drawn with
+        Each batch has ``min(batch_size, m)`` rows: ``new_share`` of them drawn with
         replacement from the rows added since the last round (the new evaluations,
-        oversampled), the rest taken in order from shuffled passes over all ``n`` rows. Every
-        draw comes from the model's generator.
+        oversampled), the rest taken in order from shuffled passes over all ``m`` rows. The
+        ``m`` rows are all ``n``, or the training ``rows`` when early stopping holds some out
+        (:meth:`_holdout_split`). Every draw comes from the model's generator.
         """
-        bs = min(self.batch_size, n)
+        m = n if rows is None else len(rows)
+        bs = min(self.batch_size, m)
         new = n - min(self.trained_rows, n)
-        k_new = min(bs, round(float(self.cfg["training"]["new_share"]) * bs)) if new else 0
+        fresh = None if rows is None else rows[rows >= n - new]
+        n_new = new if fresh is None else len(fresh)
+        k_new = min(bs, round(float(self.cfg["training"]["new_share"]) * bs)) if n_new else 0
         k_all = bs - k_new
-        perm, pos = torch.randperm(n, generator=self.generator), 0
+        perm, pos = torch.randperm(m, generator=self.generator), 0
         while True:
             parts = []
             if k_all:
-                if pos + k_all > n:
-                    perm, pos = torch.randperm(n, generator=self.generator), 0
-                parts.append(perm[pos : pos + k_all])
+                if pos + k_all > m:
+                    perm, pos = torch.randperm(m, generator=self.generator), 0
+                parts.append(perm[pos : pos + k_all] if rows is None
+                             else rows[perm[pos : pos + k_all]])
                 pos += k_all
             if k_new:
-                parts.append(n - new + torch.randint(new, (k_new,), generator=self.generator))
+                draw = torch.randint(n_new, (k_new,), generator=self.generator)
+                parts.append(n - new + draw if fresh is None else fresh[draw])
             yield torch.cat(parts).to(self.device, non_blocking=True)
+
+    def _holdout_split(self, n: int) -> tuple[torch.Tensor, torch.Tensor] | None:
+        """Training rows and held-out rows of this round (``training.holdout``), or None.
+
+        ``round(holdout · new)`` of the rows added since the last round, drawn from the model's
+        generator, are held out; None (train on all rows, no early stopping) when
+        ``holdout`` is 0, no step budget is set, or fewer than one row would be held out. The
+        held-out rows are trained on from the next round, as old rows.
+        """
+        train = self.cfg["training"]
+        share = float(train.get("holdout", 0.0))
+        if share <= 0 or train["steps"] is None:
+            return None
+        new = n - min(self.trained_rows, n)
+        k = int(round(share * new))
+        if k < 1 or n - k < 2:
+            return None
+        held = torch.sort(n - new + torch.randperm(new, generator=self.generator)[:k]).values
+        keep = torch.ones(n, dtype=torch.bool)
+        keep[held] = False
+        return (torch.nonzero(keep).flatten().to(self.device),
+                held.to(self.device))
 
     def _epochs(self, n: int) -> tuple[int, int]:
         """Epochs of the two networks this round: the configured ones, raised to whole epochs
@@ -649,6 +700,38 @@ class SurrogateModel:
         state = torch.load(os.fspath(path), map_location="cpu", weights_only=True)
         self.load_state_dict(state)
         return self
+
+
+class _EarlyStop:
+    """Early stopping of one network on the held-out rows (``training.holdout``).
+
+    :meth:`check` evaluates the held-out loss in eval mode (BatchNorm's running statistics)
+    and says whether to stop: after ``holdout_patience`` checks in a row without a new best.
+    :meth:`finish` puts the best weights back and returns the best held-out loss.
+    """
+
+    def __init__(self, net: nn.Module, train: Mapping[str, Any]) -> None:
+        self.net, self.patience = net, int(train["holdout_patience"])
+        self.best, self.bad = math.inf, 0
+        self.best_state: dict[str, torch.Tensor] | None = None
+        self.last_is_best = False
+
+    def check(self, loss_fn: Callable[[], torch.Tensor]) -> bool:
+        self.net.eval()
+        with torch.no_grad():
+            loss = float(loss_fn())
+        self.net.train()
+        if loss < self.best:
+            self.best, self.bad, self.last_is_best = loss, 0, True
+            self.best_state = {k: v.detach().clone() for k, v in self.net.state_dict().items()}
+            return False
+        self.bad, self.last_is_best = self.bad + 1, False
+        return self.bad >= self.patience
+
+    def finish(self) -> float:
+        if self.best_state is not None and not self.last_is_best:
+            self.net.load_state_dict(self.best_state)
+        return self.best
 
 
 def _to_cpu(value: Any) -> Any:

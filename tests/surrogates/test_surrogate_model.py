@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import math
 
 import numpy as np
 import pytest
@@ -513,4 +514,74 @@ def test_fixed_steps_are_deterministic_and_resume_exactly():
 @pytest.mark.parametrize("bad", [{"steps": 0}, {"occ_steps": -1}, {"new_share": 1.5}])
 def test_fixed_step_settings_are_checked(bad):
     with pytest.raises(ConfigError, match="surrogate.training"):
+        make(cfg={"training": bad})
+
+
+HOLD_CFG = {"training": {"steps": 200, "occ_steps": 100, "batch_size": 16, "new_share": 0.5,
+                         "holdout": 0.5, "holdout_every": 5, "holdout_patience": 2}}
+
+
+def test_holdout_rows_stay_out_of_the_rounds_batches():
+    """training.holdout=0.5: 5 of the 10 new rows held out; no batch of the round holds one,
+    the oversampled part comes from the other new rows, the passes from all training rows."""
+    model = make(cfg=HOLD_CFG)
+    model.trained_rows = 50
+    rows, held = model._holdout_split(60)
+    assert len(held) == 5 and bool((held >= 50).all()) and len(rows) == 55
+    assert not set(rows.tolist()) & set(held.tolist())
+    sampler = model._sampled_batches(60, rows)
+    batches = [next(sampler) for _ in range(20)]
+    seen = torch.cat(batches)
+    assert not set(seen.tolist()) & set(held.tolist())
+    assert all(bool((b[8:] >= 50).all()) for b in batches)
+    assert set(torch.cat([b[:8] for b in batches]).tolist()) == set(rows.tolist())
+    model.trained_rows = 60  # nothing new: nothing held out, no early stopping
+    assert model._holdout_split(60) is None
+
+
+def test_early_stop_keeps_the_best_weights():
+    """The rule: stop after `holdout_patience` checks in a row without a new best, and put the
+    best check's weights back."""
+    from sasgen.surrogates.model import _EarlyStop
+
+    net = torch.nn.Linear(2, 1)
+    stop = _EarlyStop(net, {"holdout_patience": 2})
+    states = []
+    for loss in [3.0, 2.0, 2.5, 2.6]:
+        with torch.no_grad():
+            net.weight.add_(1.0)
+        states.append(net.weight.clone())
+        done = stop.check(lambda: torch.tensor(loss))
+    assert done and stop.bad == 2
+    assert stop.finish() == 2.0
+    assert torch.equal(net.weight, states[1])
+
+
+def test_early_stopping_stops_before_the_cap_and_is_deterministic():
+    """Targets that are noise: the held-out loss stops improving, so both networks stop
+    before their caps at a check (every 5 steps); the same seed gives the same weights."""
+    def noisy(seed):
+        ds = dataset(n=80, seed=seed)
+        ds.targets[:] = np.random.default_rng(seed).normal(size=ds.targets.shape)
+        return ds
+
+    outs, models = [], []
+    for _ in range(2):
+        m = make(cfg=HOLD_CFG)
+        m.trained_rows = 40
+        outs.append(m.train(noisy(1)))
+        models.append(m)
+    out = outs[0]
+    assert out["holdout_rows"] == 20
+    assert out["pred_steps_taken"] < 200 and out["pred_steps_taken"] % 5 == 0
+    assert out["steps"] == out["occ_steps_taken"] + out["pred_steps_taken"]
+    assert math.isfinite(out["pred_holdout_loss"]) and math.isfinite(out["occ_holdout_loss"])
+    assert outs[0] == {**outs[1], "time_s": outs[0]["time_s"]}
+    assert all(torch.equal(v, weights(models[1])[k]) for k, v in weights(models[0]).items())
+
+
+@pytest.mark.parametrize("bad", [{"holdout": 0.2}, {"steps": 5, "holdout": 1.0},
+                                 {"steps": 5, "holdout": 0.2, "holdout_every": 0}])
+def test_holdout_settings_are_checked(bad):
+    with pytest.raises(ConfigError, match="surrogate.training.holdout"):
         make(cfg={"training": bad})
