@@ -46,15 +46,15 @@ sweep() {
 report() {
   local name=$1
   shift
-  echo "+ $PYTHON -m sasgen.report experiment=$name tracking_uri=$URI out=$REPORT_DIR/$name $*"
-  "$PYTHON" -m sasgen.report "experiment=$name" "tracking_uri=$URI" "out=$REPORT_DIR/$name" "$@"
+  echo "+ $PYTHON -m sasgen.report experiment=$name tracking.uri=$URI out=$REPORT_DIR/$name $*"
+  "$PYTHON" -m sasgen.report "experiment=$name" "tracking.uri=$URI" "out=$REPORT_DIR/$name" "$@"
 }
 
 # surrogate_report <MLflow experiment> [args...]: the cross-run surrogate table (Table 1).
 surrogate_report() {
   local name=$1
   shift
-  "$PYTHON" -m sasgen.report.surrogate_table "experiment=$name" "tracking_uri=$URI" \
+  "$PYTHON" -m sasgen.report.surrogate_table "experiment=$name" "tracking.uri=$URI" \
     "out=$REPORT_DIR/$name" "$@"
 }
 
@@ -71,7 +71,7 @@ for r in fetch_runs(client_for(sys.argv[1]), [sys.argv[2]]):
 PY
 )
   for id in $ids; do
-    "$PYTHON" -m sasgen.inspect.replay "run_id=$id" best "tracking_uri=$URI" \
+    "$PYTHON" -m sasgen.inspect.replay "run_id=$id" best "tracking.uri=$URI" \
       "out=$REPORT_DIR/$name/replays/$id" "$@" || echo "WARNING: replay of $id did not reproduce" >&2
   done
 }
@@ -84,4 +84,17 @@ study() {
   sweep "$surrogates" "$name"
   report "$name"
   surrogate_report "$name"
+}
+
+# timed_one <out dir> <key> [overrides...]: one run in <out dir>/<key>, skipped when it
+# finished (its DONE file); a run that died starts again from scratch, so its clock stays one
+# piece. The scripts that time their runs call it one run after another (each run alone).
+timed_one() {
+  local dir="$1/$2" key=$2
+  shift 2
+  if [[ -e $dir/DONE ]]; then echo "= $key: finished, skipped"; return 0; fi
+  rm -rf "$dir"
+  local args=("tracking.uri=$URI" "progress=false" "hydra.run.dir=$dir")
+  echo "+ $PYTHON -m sasgen ${args[*]} $*"
+  "$PYTHON" -m sasgen "${args[@]}" "$@"
 }

@@ -36,14 +36,10 @@ fi
 mkdir -p "$OUT"
 
 one() {   # one <key> <overrides...>: a single timed run, alone; skipped when finished
-  local key=$1 dir="$OUT/$1"
+  local key=$1
   shift
-  if [[ -e $dir/DONE ]]; then echo "= $key: finished, skipped"; return; fi
-  rm -rf "$dir"
-  local args=("tracking.uri=$URI" "tracking.experiment=$NAME" "progress=false"
-              "hydra.run.dir=$dir" "budget=$BUDGET")
-  echo "+ $PYTHON -m sasgen ${args[*]} $*"
-  "$PYTHON" -m sasgen "${args[@]}" "$@" || echo "WARNING: run $key failed" >&2
+  timed_one "$OUT" "$key" "tracking.experiment=$NAME" "budget=$BUDGET" "$@" \
+    || echo "WARNING: run $key failed" >&2
 }
 
 if [[ $REPORT_ONLY != 1 ]]; then
@@ -60,6 +56,6 @@ if [[ $REPORT_ONLY != 1 ]]; then
   done
 fi
 report "$NAME" "target=[cma_mae@$BUDGET,random@$BUDGET]" "at_evals=[$AT]"
-echo "+ $PYTHON -m sasgen.report.surrogate_table experiment=$NAME tracking_uri=$URI out=$REPORT_DIR/$NAME/surrogate"
-"$PYTHON" -m sasgen.report.surrogate_table "experiment=$NAME" "tracking_uri=$URI" \
+echo "+ $PYTHON -m sasgen.report.surrogate_table experiment=$NAME tracking.uri=$URI out=$REPORT_DIR/$NAME/surrogate"
+"$PYTHON" -m sasgen.report.surrogate_table "experiment=$NAME" "tracking.uri=$URI" \
   "out=$REPORT_DIR/$NAME/surrogate"

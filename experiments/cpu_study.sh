@@ -51,5 +51,5 @@ for c in $CANDIDATES; do
     "tracking.experiment=$NAME" "+study.candidate=$c" "${INNER_SMOKE[@]}" $(candidate "$c")
 done
 report "$NAME" "group_by=[study.candidate,budget]"
-"$PYTHON" "$(dirname "$0")/cpu_study_table.py" "experiment=$NAME" "tracking_uri=$URI" \
+"$PYTHON" "$(dirname "$0")/cpu_study_table.py" "experiment=$NAME" "tracking.uri=$URI" \
   "budgets=[$SMALL,$BIG]" "out=$REPORT_DIR/$NAME/cpu_study.md"

@@ -1,6 +1,6 @@
 """The CPU study's table: QD-score and coverage at equal real-evaluation budgets (mean ± SEM).
 
-    python experiments/cpu_study_table.py experiment=cpu-study [tracking_uri=sqlite:///mlflow.db]
+    python experiments/cpu_study_table.py experiment=cpu-study [tracking.uri=sqlite:///mlflow.db]
         [budgets=[2000,3000]] [out=reports/cpu-study/cpu_study.md]
 
 Rows are (candidate, algorithm): the ``study.candidate`` param that experiments/cpu_study.sh
@@ -90,6 +90,9 @@ def to_markdown(rows: list[dict]) -> str:
 
 
 def main(argv: list[str]) -> int:
+    # tracking.uri= (a run's key) is tracking_uri= here too (sasgen.report.config.KEY_ALIASES)
+    argv = [f"tracking_uri={a.split('=', 1)[1]}" if a.startswith("tracking.uri=") else a
+            for a in argv]
     cfg = OmegaConf.merge(OmegaConf.create(DEFAULTS), OmegaConf.from_dotlist(argv))
     rows = build_table(str(cfg.tracking_uri), str(cfg.experiment), [int(b) for b in cfg.budgets])
     text = to_markdown(rows)

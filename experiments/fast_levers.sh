@@ -36,16 +36,9 @@ arm() {   # arm <name>: the overrides of one arm
 for a in $ARMS; do arm "$a" >/dev/null; done
 for a in $ARMS; do
   for s in $SEEDS; do
-    key="$a-s$s" dir="$OUT/$a-s$s"
-    if [[ -e $dir/DONE ]]; then echo "= $key: finished, skipped"; continue; fi
-    rm -rf "$dir"
-    args=(experiment=fast algo=dsas domain=teleop "seed=$s" "budget=$BUDGET"
-          "tracking.uri=$URI" "tracking.experiment=$NAME" progress=false "hydra.run.dir=$dir"
-          "+study.arm=$a" "${EXTRA[@]}")
     # shellcheck disable=SC2046
-    echo "+ $PYTHON -m sasgen ${args[*]} $(arm "$a")"
-    # shellcheck disable=SC2046
-    "$PYTHON" -m sasgen "${args[@]}" $(arm "$a")
+    timed_one "$OUT" "$a-s$s" experiment=fast algo=dsas domain=teleop "seed=$s" \
+      "budget=$BUDGET" "tracking.experiment=$NAME" "+study.arm=$a" "${EXTRA[@]}" $(arm "$a")
   done
 done
 report "$NAME" "group_by=[study.arm]" "target=[$TARGET]"

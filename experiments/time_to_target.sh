@@ -32,14 +32,9 @@ if [[ $SMOKE == 1 ]]; then
 fi
 
 one() {   # one <key> <overrides...>: a single timed run, alone; skipped when finished
-  local key=$1 dir="$OUT/$1"
+  local key=$1
   shift
-  if [[ -e $dir/DONE ]]; then echo "= $key: finished, skipped"; return; fi
-  rm -rf "$dir"
-  local args=("tracking.uri=$URI" "tracking.experiment=$NAME" "progress=false"
-              "hydra.run.dir=$dir")
-  echo "+ $PYTHON -m sasgen ${args[*]} $*"
-  "$PYTHON" -m sasgen "${args[@]}" "$@"
+  timed_one "$OUT" "$key" "tracking.experiment=$NAME" "$@"
 }
 
 targets=()

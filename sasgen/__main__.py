@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 import os
 import re
 import shlex
@@ -127,6 +128,8 @@ def experiment(cfg: DictConfig) -> float:
                      launcher=hc.launcher if multirun else None)
     except (ConfigError, CheckpointError) as exc:
         # A bad value or an unusable checkpoint: one clean line, exit status 2, no traceback.
+        if isinstance(exc, ConfigError) and not cfg.get("resume"):
+            discard_rejected_run_folder(Path(HydraConfig.get().runtime.output_dir))
         print(f"sasgen: error: {exc}", file=sys.stderr)
         sys.exit(2)
     except KeyboardInterrupt as exc:
@@ -141,6 +144,31 @@ def experiment(cfg: DictConfig) -> float:
               file=sys.stderr)
         sys.exit(exc.exit_status)
     return float(result.metrics.get("archive/qd_score", 0.0))
+
+
+def discard_rejected_run_folder(run_dir: Path) -> None:
+    """Removes the folder Hydra made for a run whose config was rejected, when it holds only
+    Hydra's own files (``.hydra/``, the job's ``*.log``), and its dated parent folders left
+    empty under ``outputs/``: a rejected config leaves nothing behind. A folder with anything
+    else in it (a run's files, a user's) is kept."""
+    import shutil
+
+    try:
+        entries = list(run_dir.iterdir())
+    except OSError:
+        return
+    if not all(e.name == ".hydra" or (e.is_file() and e.suffix == ".log") for e in entries):
+        return
+    for handler in logging.getLogger().handlers:  # Hydra's file handler holds the job log
+        if isinstance(handler, logging.FileHandler) and Path(handler.baseFilename).parent == run_dir:
+            handler.close()
+    shutil.rmtree(run_dir, ignore_errors=True)
+    parent = run_dir.parent
+    for _ in range(2):  # outputs/<date>/<time>: the date folder, then nothing above outputs/
+        if parent.name == "outputs" or not parent.is_dir() or any(parent.iterdir()):
+            break
+        parent.rmdir()
+        parent = parent.parent
 
 
 def resume_command(task_overrides: list[str], run_dir: os.PathLike) -> str:
@@ -186,7 +214,12 @@ def composition_message(exc: BaseException) -> str:
         group, name = missing.groups()
         options = re.findall(r"^\t(\S+)$", text, flags=re.M)
         choices = options or _choices(group)
-        return f"invalid config: {group}: no choice {name!r}; choices: {', '.join(choices)}"
+        hint = ""
+        if group in ("domain", "algo", "surrogate", "experiment"):
+            hint = (f" (your own {group} configs, e.g. conf/{group}/{name}.yaml outside the "
+                    f"package, need hydra.searchpath=[file://$PWD/conf]: docs/extending.md §4)")
+        return (f"invalid config: {group}: no choice {name!r}; choices: {', '.join(choices)}"
+                f"{hint}")
     if isinstance(cause, OSError):
         where = cause.filename or ""
         return (f"invalid config: hydra.run.dir: cannot create the run folder {where} "

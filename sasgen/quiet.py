@@ -1,21 +1,66 @@
-"""Keeps third-party C code's terminal output off the user's terminal.
+"""Keeps third-party code's output off the user's terminal.
 
 PyBullet prints ``pybullet build time: ...`` when imported and ``argv[0]=`` when a client
 connects, straight from C to file descriptors 1 and 2, where Python's ``sys.stdout`` and
-``warnings`` filters cannot reach.
+``warnings`` filters cannot reach (:func:`quiet_c_output`). A domain plugin's simulator may set
+up logging on import (the root logger at DEBUG, a file handler in the working folder):
+:func:`preserve_logging` puts the process's logging back as it was.
 """
 
 from __future__ import annotations
 
 import contextlib
 import ctypes
+import logging
 import os
 import sys
 from collections.abc import Iterator
 from types import ModuleType
 from typing import Any
 
-__all__ = ["import_pybullet", "quiet_c_output"]
+__all__ = ["import_pybullet", "preserve_logging", "quiet_c_output"]
+
+_log = logging.getLogger(__name__)
+
+
+@contextlib.contextmanager
+def preserve_logging(what: str) -> Iterator[None]:
+    """Restores the root logger's level and handlers, and the levels of the loggers that
+    existed before, after the block (importing, building or warming up a domain plugin).
+
+    A handler the block added to the root logger is removed and closed (so a file handler
+    stops writing), and a line at INFO level names ``what`` changed it. Loggers the block
+    created keep their own settings; only their reach into the root's handlers goes.
+    """
+    root = logging.getLogger()
+    level, handlers = root.level, list(root.handlers)
+    levels = {name: lg.level for name, lg in logging.root.manager.loggerDict.items()
+              if isinstance(lg, logging.Logger)}
+    disabled = logging.root.manager.disable
+    try:
+        yield
+    finally:
+        added = [h for h in root.handlers if h not in handlers]
+        changed = root.level != level or added or [h for h in handlers if h not in root.handlers]
+        for h in added:
+            root.removeHandler(h)
+            with contextlib.suppress(Exception):
+                h.close()
+        for h in handlers:
+            if h not in root.handlers:
+                root.addHandler(h)
+        root.setLevel(level)
+        for name, lv in levels.items():
+            lg = logging.root.manager.loggerDict.get(name)
+            if isinstance(lg, logging.Logger) and lg.level != lv:
+                lg.setLevel(lv)
+                changed = True
+        if logging.root.manager.disable != disabled:
+            logging.disable(disabled)
+            changed = True
+        if changed:
+            _log.info("%s changed the process's logging (root level, handlers or logger "
+                      "levels); restored", what)
 
 
 def _flush_c_stdio() -> None:

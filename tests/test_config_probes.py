@@ -28,6 +28,7 @@ PROBES = [
     (["eval=dask", "eval.scheduler_file=/nonexistent/s.json"], "eval.scheduler_file"),
     (["eval.n_workers=0"], "eval.n_workers"),
     (["eval.timeout_s=-1"], "eval.timeout_s"),
+    (["eval.timeout_retry_factor=-1"], "eval.timeout_retry_factor"),
     (["eval.chunk_size=0"], "eval.chunk_size"),
     (["domain.map_elites.sigma=[-0.01]"], "domain.map_elites.sigma"),
     (["domain.reg_coeff=nan"], "domain.reg_coeff"),
@@ -75,11 +76,19 @@ def test_unknown_or_removed_keys_fail_at_composition(override):
         compose_config([override])
 
 
+SEARCHPATH_HINT = (" (your own {g} configs, e.g. conf/{g}/{n}.yaml outside the package, "
+                   "need hydra.searchpath=[file://$PWD/conf]: docs/extending.md §4)")
+
+
 @pytest.mark.parametrize("argv, line", [
     (["algo=nosuch"], "invalid config: algo: no choice 'nosuch'; choices: cma_mae, dsas, "
-                      "map_elites, random, sas"),
+                      "map_elites, random, sas" + SEARCHPATH_HINT.format(g="algo", n="nosuch")),
+    (["domain=social"], "invalid config: domain: no choice 'social'; choices: collab1, "
+                        "collab1_human, collab2, teleop, teleop_blend"
+                        + SEARCHPATH_HINT.format(g="domain", n="social")),
     (["algo=algo_schema"], "invalid config: algo: no choice 'algo_schema'; choices: cma_mae, "
-                           "dsas, map_elites, random, sas"),
+                           "dsas, map_elites, random, sas"
+                           + SEARCHPATH_HINT.format(g="algo", n="algo_schema")),
     (["algo.unknown_key=1"], "invalid config: algo.unknown_key: Key 'unknown_key' not in "
                              "'AlgoConfig'"),
     (["seed=abc"], "invalid config: seed: Value 'abc' of type 'str' could not be converted to "
@@ -132,7 +141,14 @@ def test_cli_prints_one_line_exits_2_and_creates_no_run(tmp_path):
         "[gradient_ascent, adam]"]
     client = MlflowClient(tracking_uri=uri)
     assert all(not client.search_runs([e.experiment_id]) for e in client.search_experiments())
-    assert not (tmp_path / "run" / "metrics.jsonl").exists()
+    assert not (tmp_path / "run").exists()  # a rejected config leaves no run folder
+    # Nor under the default outputs/<date>/<time>: the dated folders go too, outputs/ stays.
+    (tmp_path / "outputs" / "keep").mkdir(parents=True)
+    bad = subprocess.run(
+        [sys.executable, "-m", "sasgen", "algo=dsas", "algo.lr=-1", "tracking.enabled=false"],
+        cwd=tmp_path, capture_output=True, text=True, timeout=300, env=env)
+    assert bad.returncode == 2 and "invalid config: algo.lr:" in bad.stderr
+    assert sorted(p.name for p in (tmp_path / "outputs").iterdir()) == ["keep"]
 
 
 @pytest.mark.parametrize("argv, line", [

@@ -97,6 +97,11 @@ class SurrogateAssistedSearch(SearchAlgorithm):
         super().__init__(domain=domain, algo_cfg=algo_cfg, budget=budget, seed=seed)
         from sasgen.surrogates import SurrogateDataset, SurrogateModel
 
+        if int(algo_cfg.initial_sols) >= int(budget):
+            log.warning("algo.initial_sols=%d is not below the budget of %d evaluations: the "
+                        "run evaluates %d uniform samples and ends before any surrogate-guided "
+                        "outer iteration", int(algo_cfg.initial_sols), int(budget), int(budget))
+
         self.model = SurrogateModel(
             solution_dim=domain.solution_dim,
             occupancy_channels=domain.occupancy_channels,

@@ -328,6 +328,9 @@ class EvalConfig:
     n_workers: int | None = None
     chunk_size: int = 16  # solutions per task (measured best on teleop: 16)
     timeout_s: float = 60.0  # per-scenario wall-clock limit
+    # eval=local: a scenario past timeout_s runs once more under this many times the limit
+    # before it counts as a timeout (0: no retry; docs/extending.md §5)
+    timeout_retry_factor: float = 4.0
     dashboard: bool = False
     # Interface of the servers sasgen starts (LocalCluster scheduler, workers, dashboard);
     # loopback unless configured otherwise.

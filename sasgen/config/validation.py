@@ -154,6 +154,8 @@ def validate(cfg: Any, *, check_services: bool = False) -> None:
     require(e.chunk_size > 0, "eval.chunk_size", "must be > 0")
     require(finite(e.timeout_s) and e.timeout_s >= 0, "eval.timeout_s",
             "must be >= 0 (0 disables the limit)")
+    require(finite(e.timeout_retry_factor) and e.timeout_retry_factor >= 0,
+            "eval.timeout_retry_factor", "must be >= 0 (0: no retry past eval.timeout_s)")
     require(e.n_workers is None or e.n_workers >= 1, "eval.n_workers",
             f"must be >= 1 or null (the CPUs the job has), got {e.n_workers}")
     require(bool(e.get("host")), "eval.host", "must name an interface, e.g. 127.0.0.1")

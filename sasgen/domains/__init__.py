@@ -26,6 +26,7 @@ from sasgen.domains.base import (
     ScenarioError,
     ScenarioResult,
 )
+from sasgen.quiet import preserve_logging
 
 #: The public API of a domain plugin (`docs/extending.md`): the interface and its facts,
 #: ``MISSING`` (a setting the YAML must give) and ``require`` (a setting's check).
@@ -55,7 +56,8 @@ def domain_class(cfg: Any) -> type[Domain]:
                           f"(module.Class), got {target!r}")
     module, _, name = target.rpartition(".")
     try:
-        cls = getattr(importlib.import_module(module), name)
+        with preserve_logging(f"importing {module}"):
+            cls = getattr(importlib.import_module(module), name)
     except (ImportError, AttributeError) as exc:
         raise ConfigError(f"invalid config: domain._target_: cannot import {target!r} ({exc}); "
                           "is its module installed or on PYTHONPATH?") from exc
@@ -97,4 +99,6 @@ def build_domain(cfg: Any) -> Domain:
     if isinstance(cfg, Domain):
         return cfg
     cls = domain_class(cfg)
-    return cls(cfg=_typed(cls, cfg))
+    typed = _typed(cls, cfg)
+    with preserve_logging(f"building {cls.__name__}"):
+        return cls(cfg=typed)

@@ -406,6 +406,17 @@ class Domain(abc.ABC):
 
     # ------------------------------------------------------------------ real evaluations
 
+    def warm_up(self) -> None:
+        """Optional hook: one-time work of an evaluation process, before its first scenario.
+
+        Called once per evaluation process (each ``eval=local`` child, each Dask worker, the
+        run's own process under ``eval.isolation=none``) right after the domain is built, and
+        outside every scenario's time limit: compile a JIT kernel, load a model, run one
+        throw-away episode. Keep it deterministic; it must not change later outcomes. An
+        exception here fails the evaluation process with a message naming the domain
+        (`docs/extending.md` §5).
+        """
+
     @abc.abstractmethod
     def simulate(self, solution: np.ndarray, *, seed: int, record: bool = False) -> ScenarioResult:
         """Pre-processes (clip / repair) and simulates one scenario.

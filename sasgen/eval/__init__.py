@@ -39,6 +39,7 @@ def build_evaluator(eval_cfg: Any, domain_cfg: Any, *, threads: int = 1) -> Eval
         return SerialEvaluator(
             domain_cfg=domain_cfg,
             timeout_s=float(eval_cfg.timeout_s),
+            timeout_retry_factor=float(eval_cfg.timeout_retry_factor),
             isolation=eval_cfg.isolation,
             chunk_size=int(eval_cfg.chunk_size),
             workers=int(n) if n is not None else max(1, int(threads)),

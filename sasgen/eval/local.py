@@ -72,6 +72,8 @@ class SerialEvaluator(Evaluator):
         domain_cfg: The domain config.
         timeout_s: Per-scenario wall-clock limit (SIGALRM in the evaluating process; 0
             disables it).
+        timeout_retry_factor: A scenario past ``timeout_s`` runs once more under this many
+            times the limit before it counts as a timeout (0: no retry).
         isolation: ``"process"`` (default) or ``"none"``; see the module docstring.
         initializer: Called once in every child process before its first scenario (e.g. to
             register a patched or custom domain); only with ``isolation="process"``.
@@ -86,6 +88,7 @@ class SerialEvaluator(Evaluator):
         *,
         domain_cfg: Any,
         timeout_s: float = EvalConfig.timeout_s,
+        timeout_retry_factor: float = EvalConfig.timeout_retry_factor,
         isolation: Isolation | str = EvalConfig.isolation,
         initializer: Callable[[], None] | None = None,
         chunk_size: int = EvalConfig.chunk_size,
@@ -99,6 +102,9 @@ class SerialEvaluator(Evaluator):
         self._workers = int(workers)
         self._domain_cfg = domain_cfg_dict(domain_cfg)
         self._timeout_s = float(timeout_s)
+        self._retry = float(timeout_retry_factor)
+        if not self._retry >= 0:
+            raise ValueError(f"timeout_retry_factor must be >= 0, got {timeout_retry_factor}")
         try:
             self._isolation = Isolation(getattr(isolation, "value", isolation))
         except ValueError:
@@ -129,7 +135,8 @@ class SerialEvaluator(Evaluator):
 
     def _submit(self, solutions: np.ndarray, seeds: np.ndarray, record: bool) -> Future:
         return self._executor().submit(
-            evaluate_chunk, self._domain_cfg, solutions, seeds, record, self._timeout_s
+            evaluate_chunk, self._domain_cfg, solutions, seeds, record, self._timeout_s,
+            self._retry
         )
 
     def _in_child(self, solutions: np.ndarray, seeds: np.ndarray, record: bool):
@@ -145,7 +152,7 @@ class SerialEvaluator(Evaluator):
             parts = []
             for sols, sds in chunks:
                 parts.append(evaluate_chunk(self._domain_cfg, sols, sds, record,
-                                            self._timeout_s))
+                                            self._timeout_s, self._retry))
                 self._report(len(sols))
             return [r for part in parts for r in part]
         futures = {self._submit(sols, sds, record): k for k, (sols, sds) in enumerate(chunks)}

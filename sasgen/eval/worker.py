@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from sasgen.domains.base import Domain, ScenarioResult
+from sasgen.quiet import preserve_logging
 
 __all__ = ["get_domain", "evaluate_chunk", "ScenarioTimeout"]
 
@@ -36,7 +37,12 @@ def _key(domain_cfg: dict) -> str:
 
 
 def get_domain(domain_cfg: dict) -> Domain:
-    """The domain for ``domain_cfg`` (a plain dict), built once per process."""
+    """The domain for ``domain_cfg`` (a plain dict), built once per process.
+
+    Its :meth:`~sasgen.domains.base.Domain.warm_up` hook runs here, once per process, before
+    the first scenario's clock starts (a JIT compile or a model load never counts against
+    ``eval.timeout_s``).
+    """
     key = _key(domain_cfg)
     domain = _DOMAINS.get(key)
     if domain is None:
@@ -44,6 +50,11 @@ def get_domain(domain_cfg: dict) -> Domain:
 
         os.environ.setdefault("OMP_NUM_THREADS", "1")
         domain = build_domain(domain_cfg)
+        try:
+            with preserve_logging(f"{domain.name}: warm_up()"):
+                domain.warm_up()
+        except Exception as exc:
+            raise RuntimeError(f"{domain.name}: warm_up() failed: {exc!r}") from exc
         _DOMAINS[key] = domain
     return domain
 
@@ -52,9 +63,11 @@ def _alarm(signum: int, frame: Any) -> None:  # pragma: no cover - signal handle
     raise ScenarioTimeout()
 
 
-def _evaluate_one(
+def _evaluate_timed(
     domain: Domain, solution: np.ndarray, seed: int, record: bool, timeout_s: float
-) -> ScenarioResult:
+) -> ScenarioResult | None:
+    """One evaluation under a SIGALRM limit of ``timeout_s`` (where the process can take
+    one); None when it ran past the limit."""
     use_alarm = (
         timeout_s > 0
         and hasattr(signal, "setitimer")
@@ -63,17 +76,37 @@ def _evaluate_one(
     if use_alarm:
         previous = signal.signal(signal.SIGALRM, _alarm)
         signal.setitimer(signal.ITIMER_REAL, timeout_s)
-    start = time.perf_counter()
     try:
-        result = domain.evaluate(solution, seed=int(seed), record=record)
+        return domain.evaluate(solution, seed=int(seed), record=record)
     except ScenarioTimeout:
-        result = ScenarioResult.failure(
-            f"timeout: scenario ran past {timeout_s:g} s", scenario=np.asarray(solution)
-        )
+        return None
     finally:
         if use_alarm:
             signal.setitimer(signal.ITIMER_REAL, 0)
             signal.signal(signal.SIGALRM, previous)
+
+
+def _evaluate_one(
+    domain: Domain, solution: np.ndarray, seed: int, record: bool, timeout_s: float,
+    retry_factor: float = 0.0,
+) -> ScenarioResult:
+    """One scenario; past ``timeout_s`` it runs once more under ``retry_factor · timeout_s``
+    (``eval.timeout_retry_factor``; 0: no retry) before it counts as a timeout, so that a
+    machine briefly slowed by other load does not fail a scenario that a quiet one finishes
+    (a seed's archive then depends on the load only for scenarios slower than the retry's
+    limit). A retried result says so in ``info["timeout_retried"]``."""
+    start = time.perf_counter()
+    result = _evaluate_timed(domain, solution, seed, record, timeout_s)
+    retried = result is None and timeout_s > 0 and retry_factor > 0
+    if retried:
+        result = _evaluate_timed(domain, solution, seed, record, retry_factor * timeout_s)
+    if result is None:
+        limits = f"{timeout_s:g} s" + (f", then {retry_factor * timeout_s:g} s on its retry"
+                                       if retried else "")
+        result = ScenarioResult.failure(f"timeout: scenario ran past {limits}",
+                                        scenario=np.asarray(solution))
+    if retried:
+        result.info["timeout_retried"] = True
     result.info.setdefault("wall_s", time.perf_counter() - start)
     return result
 
@@ -84,10 +117,11 @@ def evaluate_chunk(
     seeds: np.ndarray,
     record: bool = False,
     timeout_s: float = 0.0,
+    retry_factor: float = 0.0,
 ) -> list[ScenarioResult]:
     """Evaluates a chunk of solutions with the cached domain of this process."""
     domain = get_domain(domain_cfg)
     return [
-        _evaluate_one(domain, sol, seed, record, timeout_s)
+        _evaluate_one(domain, sol, seed, record, timeout_s, retry_factor)
         for sol, seed in zip(np.asarray(solutions), np.asarray(seeds))
     ]

@@ -1,7 +1,7 @@
 """Scenario explorer: one self-contained HTML page to browse a run's final archive.
 
     python -m sasgen.inspect.explore run_id=<id> [top=K] [blocks=true|false]
-        [downsample_dims=[a,b]] [tracking_uri=sqlite:///mlflow.db] [out=reports/explore/<id>]
+        [downsample_dims=[a,b]] [tracking.uri=sqlite:///mlflow.db] [out=reports/explore/<id>]
         [eval.kind=local|dask] [eval.n_workers=N] [gif.frames=24] [gif.width=320] ...
 
 Fetches the run's composed config and final archive, picks the ``top`` highest-objective

@@ -144,7 +144,7 @@ def replay_command(run_id: str, cell: Sequence[int], *, tracking_uri: str | None
     """The ``sasgen.inspect.replay`` command that re-simulates one cell's elite."""
     cmd = f"python -m sasgen.inspect.replay run_id={run_id} cell={','.join(map(str, cell))}"
     if tracking_uri and tracking_uri != "sqlite:///mlflow.db":
-        cmd += f" tracking_uri={tracking_uri}"
+        cmd += f" tracking.uri={tracking_uri}"
     return cmd
 
 

@@ -1,7 +1,7 @@
 """Scenario replay: re-simulate one archived elite of a run and render it.
 
     python -m sasgen.inspect.replay run_id=<id> [best | cell=i,j | measures=m1,m2]
-        [tracking_uri=sqlite:///mlflow.db] [out=reports/replay/<id>/<pick>]
+        [tracking.uri=sqlite:///mlflow.db] [out=reports/replay/<id>/<pick>]
 
 Fetches the run's composed config (``config/config.yaml``) and final archive
 (``archive/final_archive.parquet``), picks an elite (best objective, a grid cell, or the elite

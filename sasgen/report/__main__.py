@@ -1,4 +1,4 @@
-"""``python -m sasgen.report experiment=<name> [tracking_uri=...] [out=reports/<name>]``.
+"""``python -m sasgen.report experiment=<name> [tracking.uri=...] [out=reports/<name>]``.
 
 Writes the experiment report (see :mod:`sasgen.report.build`) to ``out`` and logs it as a new
 ``report`` run of the experiment. Exit status 0 on success, 2 on a usage error or when the

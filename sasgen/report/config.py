@@ -27,6 +27,7 @@ __all__ = [
     "ReplayConfig",
     "ReportConfig",
     "SurrogateTableConfig",
+    "KEY_ALIASES",
     "UsageError",
     "parse_args",
 ]
@@ -35,6 +36,11 @@ __all__ = [
 CONF_FILE = Path(__file__).resolve().parents[1] / "conf" / "report.yaml"
 
 T = TypeVar("T")
+
+
+#: Keys the commands also take under a run's name for them: ``tracking.uri=`` (the key of
+#: ``python -m sasgen``) is ``tracking_uri=``, so one key names the store everywhere.
+KEY_ALIASES: dict[str, str] = {"tracking.uri": "tracking_uri"}
 
 
 class UsageError(ValueError):
@@ -218,7 +224,7 @@ def parse_args(
                 else:
                     raise UsageError(f"expected key=value, got {token!r}")
             key, value = token.split("=", 1)
-            key = key.lstrip("+")
+            key = KEY_ALIASES.get(key.lstrip("+"), key.lstrip("+"))
             if key in lists and not value.startswith("["):
                 value = f"[{value}]" if value else "[]"
             if key in strings:
@@ -242,9 +248,10 @@ def usage(schema: type, command: str) -> str:
 
     lines = [f"usage: {command} key=value ...", ""]
     cfg = OmegaConf.to_container(OmegaConf.structured(schema))
+    names = {v: k for k, v in KEY_ALIASES.items()}
     for key, value in flatten(cfg).items():
         shown = "(required)" if value == "???" else ("null" if value is None else value)
-        lines.append(f"  {key}={shown}")
+        lines.append(f"  {key}={shown}" + (f"   (also {names[key]}=)" if key in names else ""))
     return "\n".join(lines)
 
 

@@ -8,6 +8,7 @@ layout and the report shows plain measure names.
 from __future__ import annotations
 
 import dataclasses
+import logging
 import tempfile
 from typing import Any
 
@@ -16,6 +17,8 @@ from omegaconf import DictConfig, OmegaConf
 from sasgen.report.runs import RunRecord, download_artifact
 
 __all__ = ["DomainInfo", "domain_info", "run_config"]
+
+log = logging.getLogger("sasgen")
 
 
 @dataclasses.dataclass
@@ -66,9 +69,18 @@ def domain_info(client, run: RunRecord) -> DomainInfo:
     except FileNotFoundError:
         cfg = None
     if cfg is not None:
+        from sasgen.config import ConfigError
         from sasgen.domains import build_domain
 
-        domain = build_domain(cfg.domain)
+        try:
+            domain = build_domain(cfg.domain)
+        except ConfigError as exc:
+            # A laptop reading a cluster's store: the domain's module is not installed here.
+            # Everything the tables, curves and time to target need was logged (facts.*).
+            log.warning("%s: the domain's code is not available here (%s); the report reads "
+                        "its facts from the runs' MLflow params, and skips only what needs the "
+                        "domain's code", run.domain, str(exc).splitlines()[0])
+            return _from_params(run)
         spec = domain.final_archive
         return DomainInfo(name=domain.name, label=domain.label,
                           measure_names=tuple(domain.measure_names),
@@ -77,10 +89,23 @@ def domain_info(client, run: RunRecord) -> DomainInfo:
                           objective_range=domain.objective_range,
                           objective_norm=float(domain.objective_norm), domain=domain,
                           objective_label=domain.objective.axis_label)
+    return _from_params(run)
+
+
+def _from_params(run: RunRecord) -> DomainInfo:
+    """The domain's info from the run's params: the archive layout, and the domain's facts
+    (``facts.measures``, ``facts.objective``; :func:`sasgen.run.domain_facts`) where logged,
+    else plain measure names."""
     dims = tuple(int(d) for d in run.param("domain.final_archive.dims"))
     ranges = tuple((float(lo), float(hi)) for lo, hi in run.param("domain.final_archive.ranges"))
-    names = tuple(f"measure {i + 1}" for i in range(len(dims)))
+    labels = run.param("facts.measures")
+    if labels and len(labels) >= len(dims):
+        labels = tuple(str(x) for x in labels[: len(dims)])
+        names = tuple(x.split(":", 1)[0].strip() for x in labels)
+    else:
+        names = labels = tuple(f"measure {i + 1}" for i in range(len(dims)))
     return DomainInfo(name=run.domain, label=str(run.param("domain.label", "") or run.domain),
-                      measure_names=names, measure_labels=names, dims=dims, ranges=ranges,
+                      measure_names=names, measure_labels=labels, dims=dims, ranges=ranges,
                       objective_range=run.objective_range,
-                      objective_norm=float(run.param("domain.objective_norm", 1.0)))
+                      objective_norm=float(run.param("domain.objective_norm", 1.0)),
+                      objective_label=str(run.param("facts.objective", "") or "objective"))

@@ -46,8 +46,21 @@ DOMAIN_LABELS: dict[str, str] = {}
 
 
 def client_for(uri: str):
-    """An ``MlflowClient`` for ``uri`` (sqlite stores get SQLAlchemy's NullPool)."""
+    """An ``MlflowClient`` for ``uri`` (sqlite stores get SQLAlchemy's NullPool).
+
+    Raises:
+        LookupError: ``uri`` is a sqlite store whose file does not exist: the reading commands
+            (report, explorer, replay) would otherwise create an empty store and then say that
+            the experiment or run does not exist.
+    """
     import warnings
+
+    if uri.startswith("sqlite:///") and uri != "sqlite:///:memory:":
+        path = Path(uri[len("sqlite:///"):])
+        if not path.is_file():
+            raise LookupError(
+                f"no MLflow store at {path.resolve()} (tracking.uri={uri}); pass the store "
+                "the runs were logged to, e.g. tracking.uri=sqlite:////abs/path/mlflow.db")
 
     warnings.filterwarnings("ignore", message=".*noload.*")
     os.environ.setdefault("MLFLOW_ENABLE_ARTIFACTS_PROGRESS_BAR", "false")
@@ -55,6 +68,9 @@ def client_for(uri: str):
         os.environ.setdefault("MLFLOW_SQLALCHEMYSTORE_POOLCLASS", "NullPool")
     from mlflow.tracking import MlflowClient
 
+    from sasgen.tracking.mlflow_sink import quiet_mlflow_loggers
+
+    quiet_mlflow_loggers()  # no "Create SQLAlchemy engine ..." INFO line on the terminal
     return MlflowClient(tracking_uri=uri)
 
 

@@ -1,6 +1,6 @@
 """Cross-run surrogate errors, the paper's Table 1 procedure (App. B.1, `docs/surrogate.md` §6).
 
-    python -m sasgen.report.surrogate_table experiment=<name> [tracking_uri=...] [out=...]
+    python -m sasgen.report.surrogate_table experiment=<name> [tracking.uri=...] [out=...]
 
 For every algorithm and domain with surrogate runs (artifacts ``surrogate/model.pt`` and
 ``surrogate/dataset.npz``), and every ordered pair of its runs A ≠ B, the final surrogate of run B

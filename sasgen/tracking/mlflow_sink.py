@@ -15,14 +15,14 @@ from typing import Any
 
 from sasgen.tracking.base import Sink
 
-__all__ = ["MlflowSink", "ui_address"]
+__all__ = ["MlflowSink", "quiet_mlflow_loggers", "ui_address"]
 
 _MAX_PARAM_LEN = 6000
 #: Loggers whose INFO lines (store creation, migrations) are noise on a user's terminal.
 _NOISY_LOGGERS = ("mlflow", "alembic")
 
 
-def _quiet_loggers() -> None:
+def quiet_mlflow_loggers() -> None:
     """MLflow configures its ``mlflow`` logger at INFO when imported; warnings still show."""
     import logging
 
@@ -196,7 +196,7 @@ class MlflowSink(Sink):
         warnings.filterwarnings("ignore", message=".*noload.*")
         from mlflow.tracking import MlflowClient
 
-        _quiet_loggers()
+        quiet_mlflow_loggers()
         self.uri = uri
         self.experiment = experiment
 

@@ -125,3 +125,11 @@ def test_inner_patience_ends_inner_loops_early(tmp_path):
     done = [m["inner/iterations"] for _, m in mem.metrics if "inner/iterations" in m]
     assert done and all(3 <= d < 300 for d in done), str(done)
     assert result.algorithm.costs["inner_itrs"] == done[-1]
+
+
+def test_initial_samples_past_the_budget_are_said(tmp_path, caplog):
+    """algo.initial_sols >= budget: the run is uniform samples only, and says so."""
+    with caplog.at_level("WARNING", logger="sasgen"):
+        result, _ = _run(tmp_path, ["algo=sas", "domain=teleop", "budget=12"])
+    assert result.algorithm.evals == 12
+    assert "algo.initial_sols=24 is not below the budget of 12 evaluations" in caplog.text

@@ -42,6 +42,70 @@ def test_serial_timeout_is_a_failure(teleop_cfg, monkeypatch):
     assert all(r.reason.startswith("timeout") for r in results)
 
 
+SCENARIO = np.array([0.6, 0.05, 0.55, 0.0, 0, 0, 0, 0, 0])
+
+
+def test_a_scenario_past_the_limit_gets_one_retry_with_a_longer_one(teleop_cfg, monkeypatch):
+    """timeout_retry_factor=10: a scenario slowed past 0.3 s once (as by other load) is
+    retried under 3 s and gives the outcome of an unhurried evaluation; without the retry it
+    is a timeout."""
+    from sasgen.domains.teleop import TeleopDomain
+
+    plain = SerialEvaluator(domain_cfg=teleop_cfg, isolation="none").evaluate(
+        SCENARIO[None], np.array([1]))[0]
+    original, calls = TeleopDomain.simulate, []
+
+    def slow_once(self, solution, *, seed, record=False):
+        calls.append(seed)
+        if len(calls) == 1:
+            time.sleep(2)
+        return original(self, solution, seed=seed, record=record)
+
+    monkeypatch.setattr(TeleopDomain, "simulate", slow_once)
+    ev = SerialEvaluator(domain_cfg=teleop_cfg, timeout_s=0.3, timeout_retry_factor=10,
+                         isolation="none")
+    got = ev.evaluate(SCENARIO[None], np.array([1]))[0]
+    assert got.ok and got.info["timeout_retried"] and len(calls) == 2
+    assert (got.objective, list(got.measures)) == (plain.objective, list(plain.measures))
+    calls.clear()
+    ev = SerialEvaluator(domain_cfg=teleop_cfg, timeout_s=0.3, timeout_retry_factor=0,
+                         isolation="none")
+    got = ev.evaluate(SCENARIO[None], np.array([1]))[0]
+    assert not got.ok and got.reason == "timeout: scenario ran past 0.3 s" and len(calls) == 1
+
+
+def test_warm_up_runs_once_per_process_outside_the_limit(teleop_cfg, monkeypatch):
+    """A warm-up longer than the scenario limit (a JIT compile, say) fails no scenario and
+    runs once for the process's domain, not once per scenario."""
+    from sasgen.domains.teleop import TeleopDomain
+    from sasgen.eval import worker
+
+    warmed = []
+    monkeypatch.setattr(worker, "_DOMAINS", {})
+    monkeypatch.setattr(TeleopDomain, "warm_up", lambda self: (warmed.append(1),
+                                                               time.sleep(0.5)))
+    ev = SerialEvaluator(domain_cfg=teleop_cfg, timeout_s=0.3, timeout_retry_factor=0,
+                         isolation="none")
+    first = ev.evaluate(SCENARIO[None], np.array([1]))[0]
+    second = ev.evaluate(SCENARIO[None], np.array([2]))[0]
+    assert first.ok and second.ok and "timeout_retried" not in first.info
+    assert warmed == [1]
+
+
+def test_a_failing_warm_up_names_the_domain(teleop_cfg, monkeypatch):
+    from sasgen.domains.teleop import TeleopDomain
+    from sasgen.eval import worker
+
+    def broken(self):
+        raise OSError("no licence")
+
+    monkeypatch.setattr(worker, "_DOMAINS", {})
+    monkeypatch.setattr(TeleopDomain, "warm_up", broken)
+    ev = SerialEvaluator(domain_cfg=teleop_cfg, isolation="none")
+    with pytest.raises(RuntimeError, match=r"teleop: warm_up\(\) failed: OSError\('no licence'\)"):
+        ev.evaluate(SCENARIO[None], np.array([1]))
+
+
 def test_wrong_size_solution_is_a_clear_error(teleop_cfg):
     ev = SerialEvaluator(domain_cfg=teleop_cfg)
     with pytest.raises(ValueError, match=r"shape \(9,\)"):

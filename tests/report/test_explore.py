@@ -107,7 +107,7 @@ def test_page_model_cells_and_scenarios():
     assert top["rendered"] and top["reasons"] == ["top 1"] and top["index"] == 23
     assert top["objective"] == 9.0 and top["measures"] == [3.5, 5.25] and top["seed"] == 135
     assert top["replay"] == ("python -m sasgen.inspect.replay run_id=abc123 cell=3,5 "
-                             "tracking_uri=sqlite:////tmp/x.db")
+                             "tracking.uri=sqlite:////tmp/x.db")
     assert not cells[(0, 0)]["rendered"] and cells[(0, 0)]["reasons"] == []
     assert cells[(2, 4)]["objective"] is None
     # Colours on the objective range: 9 of 10 is near magma's light end, 3 darker.

@@ -112,13 +112,49 @@ def test_no_surrogate_runs_means_empty_logged_table(report):
 def test_cli_filters_and_usage_errors(store, tmp_path, capsys):
     from sasgen.report.__main__ import main
 
-    rc = main([f"experiment={REPORT_EXPERIMENT}", f"tracking_uri={store.uri}",
+    # tracking.uri=, the key of a run, is the report's tracking_uri= too
+    rc = main([f"experiment={REPORT_EXPERIMENT}", f"tracking.uri={store.uri}",
                f"out={tmp_path}", "algos=[random]", "log_to_mlflow=false", "grid_points=10"])
     assert rc == 0
     df = pd.read_csv(tmp_path / "qd_table.csv")
     assert list(df["algo"]) == ["random"]
     assert pd.read_csv(tmp_path / "significance.csv").empty
     assert main([f"tracking_uri={store.uri}"]) == 2  # experiment= missing
+    missing = tmp_path / "elsewhere" / "mlflow.db"
+    assert main([f"experiment={REPORT_EXPERIMENT}", f"tracking.uri=sqlite:///{missing}"]) == 2
+    assert "no MLflow store at" in capsys.readouterr().err and not missing.exists()
     assert main(["experiment=nope", f"tracking_uri={store.uri}"]) == 2
     err = capsys.readouterr().err
     assert "experiment" in err and "nope" in err
+
+
+def test_the_report_needs_only_the_store_when_the_domain_code_is_missing(
+        report, store, tmp_path, monkeypatch, caplog):
+    """A laptop reading a cluster's store: the domain's module is not importable. The report
+    says so in one line and writes the same tables and curves from the runs' params and
+    metrics, with the measure labels the runs logged (facts.*)."""
+    import sasgen.domains
+    from sasgen.config import ConfigError
+
+    def missing(cfg):
+        raise ConfigError("invalid config: domain._target_: cannot import "
+                          "'highway_domain.HighwayDomain' (No module named 'highway_domain')")
+
+    monkeypatch.setattr(sasgen.domains, "build_domain", missing)
+    cfg = parse_args(ReportConfig, "report", [f"experiment={REPORT_EXPERIMENT}",
+                                              f"tracking.uri={store.uri}", f"out={tmp_path}",
+                                              "grid_points=50", "log_to_mlflow=false"])
+    with caplog.at_level("WARNING", logger="sasgen"):
+        outcome = build_report(cfg)
+    lines = [r.getMessage() for r in caplog.records if "not available here" in r.getMessage()]
+    assert len(lines) == 1 and "highway_domain" in lines[0]
+    pd.testing.assert_frame_equal(pd.read_csv(tmp_path / "qd_table.csv"),
+                                  pd.read_csv(report.out / "qd_table.csv"))
+    assert png_is_nontrivial(tmp_path / "qd_curves.png")
+    teleop = next(g for g in outcome.groups if g.domain == "teleop")
+    assert teleop.runs
+    from sasgen.report.domain_info import domain_info
+
+    info = domain_info(store.client(), teleop.runs[0])
+    assert info.domain is None and info.measure_labels[0].startswith(info.measure_names[0])
+    assert info.measure_names[0] != "measure 1" and "(s" in info.objective_label

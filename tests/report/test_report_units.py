@@ -134,3 +134,24 @@ def test_group_values_in_seed_order():
               runs=[_record("a", "d", 1, 1.0), _record("a", "d", 2, 2.0)])
     assert g.values("archive/qd_score").tolist() == [1.0, 2.0]
     assert isinstance(qd_table([g]), pd.DataFrame)
+
+
+def test_the_reading_commands_keep_mlflow_info_lines_off_the_terminal(tmp_path):
+    """client_for (report, explorer, replay) puts MLflow's and alembic's loggers at WARNING,
+    so "Create SQLAlchemy engine ..." is not printed; a store that does not exist is named,
+    not created."""
+    import logging
+
+    from sasgen.report.runs import client_for
+
+    uri = f"sqlite:///{tmp_path}/mlflow.db"
+    logging.getLogger("mlflow").setLevel(logging.INFO)
+    with pytest.raises(LookupError, match="no MLflow store at"):
+        client_for(uri)
+    assert not (tmp_path / "mlflow.db").exists()
+    from mlflow.tracking import MlflowClient
+
+    MlflowClient(tracking_uri=uri).search_experiments()  # the store now exists
+    client_for(uri).search_experiments()
+    assert logging.getLogger("mlflow").level == logging.WARNING
+    assert logging.getLogger("alembic").level == logging.WARNING

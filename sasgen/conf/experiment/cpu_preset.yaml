@@ -25,5 +25,3 @@ surrogate:
     standardize_targets: true
   inference:
     dtype: auto
-tracking:
-  experiment: cpu-preset

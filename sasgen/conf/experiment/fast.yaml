@@ -12,7 +12,7 @@
 # - the retrain beside the inner loop in a second process, one outer iteration stale
 #   (algo.pipeline=process);
 # - float32 inference everywhere (the CPU preset's auto picks bfloat16 where the CPU has it).
-# Its runs stay in the default MLflow experiment (the CPU preset's go to `cpu-preset`).
+# Like the CPU preset, it leaves tracking.experiment alone: its runs go where the run's go.
 budget: 2000
 device: cpu
 algo:
