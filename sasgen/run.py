@@ -258,6 +258,9 @@ def run(
     output_dir = Path(output_dir)
     run_id = None
     domain = build_domain(cfg.domain)
+    if domain.derived_settings:
+        log.info("%s: search settings derived from the domain's facts (docs/extending.md §3): "
+                 "%s", domain.name, ", ".join(f"domain.{k}" for k in domain.derived_settings))
     # From here on the domain node is the typed settings (the domain schema's defaults and
     # enums included): the logged params, config.yaml and the fingerprint show every setting.
     cfg = cfg.copy()

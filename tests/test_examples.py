@@ -339,3 +339,27 @@ def test_explorer_on_a_run(outside):
     assert all(s["outcome"][0].startswith(("robot reached the end", "timed out"))
                for s in scenarios)
     assert "data:image/gif" not in page
+
+
+def test_left_out_search_settings_are_derived_from_the_facts(corridor):
+    """The corridor YAML gives x0, sigma0 and the final archive only; the rest follows the
+    rules of Domain.derive_search_settings (docs/extending.md §3)."""
+    d = corridor()
+    span = d.theta_upper - d.theta_lower
+    assert set(d.derived_settings) == {"map_elites.x0", "map_elites.sigma",
+                                       "map_elites.batch_size", "search_archive",
+                                       "downsample_dims", "objective_norm"}
+    me = d.settings.map_elites
+    assert list(me.x0) == list(d.x0) and me.batch_size == 30
+    np.testing.assert_allclose(list(me.sigma), 0.1 * span)
+    assert d.search_archive.dims == d.final_archive.dims == (36, 30)
+    assert d.search_archive.ranges == d.final_archive.ranges
+    assert (d.search_archive.learning_rate, d.search_archive.threshold_min) == (0.1, 0.0)
+    assert d.downsample_dims == (7, 6) and d.objective_norm == 20.0 and d.reg_coeff == 1.0
+    # A value the YAML gives wins; with x0 left out it is the box's centre, and sigma0 0.1 of
+    # the narrowest range.
+    assert corridor(downsample_dims=[6, 5]).downsample_dims == (6, 5)
+    centred = corridor(x0=None, sigma0=None)
+    np.testing.assert_allclose(centred.x0, (d.theta_lower + d.theta_upper) / 2)
+    assert centred.sigma0 == pytest.approx(0.1 * span.min())
+    assert list(centred.settings.map_elites.x0) == list(centred.x0)

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import dataclasses
 import enum
-from typing import Any, Dict, List
+from typing import Any, Dict, List, Optional
 
 from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING
@@ -120,11 +120,12 @@ class ArchiveConfig:
 
 @dataclasses.dataclass
 class MapElitesConfig:
-    """Domain-dependent MAP-Elites settings (`docs/algorithms.md` §3.5)."""
+    """Domain-dependent MAP-Elites settings (`docs/algorithms.md` §3.5); null = derived from
+    the domain's facts (:meth:`sasgen.domains.base.Domain.derive_search_settings`)."""
 
-    x0: List[float] = MISSING
-    sigma: List[float] = MISSING  # one value (isotropic) or one per dimension
-    batch_size: int = MISSING
+    x0: Optional[List[float]] = None  # null: the domain's x0
+    sigma: Optional[List[float]] = None  # one value (isotropic) or one per dimension
+    batch_size: Optional[int] = None  # null: 30
 
 
 @dataclasses.dataclass
@@ -329,7 +330,7 @@ class EvalConfig:
     chunk_size: int = 16  # solutions per task (measured best on teleop: 16)
     timeout_s: float = 60.0  # per-scenario wall-clock limit
     # eval=local: a scenario past timeout_s runs once more under this many times the limit
-    # before it counts as a timeout (0: no retry; docs/extending.md §5)
+    # before it counts as a timeout (0: no retry; docs/extending.md §4.5)
     timeout_retry_factor: float = 4.0
     dashboard: bool = False
     # Interface of the servers sasgen starts (LocalCluster scheduler, workers, dashboard);

@@ -93,6 +93,9 @@ def _typed(cls: type[Domain], cfg: Any) -> DictConfig:
 def build_domain(cfg: Any) -> Domain:
     """Builds the domain of a ``domain`` config node (a DictConfig, dict or settings object).
 
+    The search settings the config leaves out are derived from the domain's facts
+    (:meth:`Domain.derive_search_settings`); ``domain.settings`` holds them all.
+
     Raises:
         ConfigError: On a bad ``_target_`` or a bad setting (the domain checks its own values).
     """
@@ -101,4 +104,6 @@ def build_domain(cfg: Any) -> Domain:
     cls = domain_class(cfg)
     typed = _typed(cls, cfg)
     with preserve_logging(f"building {cls.__name__}"):
-        return cls(cfg=typed)
+        domain = cls(cfg=typed)
+    domain.derive_search_settings()  # the search settings the YAML left out (null)
+    return domain

@@ -27,12 +27,13 @@ import math
 import traceback
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any, ClassVar, List
+from typing import Any, ClassVar, List, Optional
 
 import numpy as np
 from omegaconf import MISSING
 
 from sasgen.config.schemas import ArchiveConfig, MapElitesConfig
+from sasgen.config.validation import require
 
 __all__ = ["ArchiveSpec", "Domain", "DomainSettings", "EpisodeOutcome", "Measure", "Objective",
            "Parameter", "ScenarioError", "ScenarioResult"]
@@ -58,19 +59,23 @@ class DomainSettings:
         downsample_dims: Downsample archive of the surrogate algorithms (`docs/algorithms.md` §4.4).
         objective_norm: N, the surrogate learns ``search_objective / N`` (`docs/surrogate.md` §2.2).
         reg_coeff: Weight of the pre-processing cost in the search objective.
+
+    Every search setting but ``final_archive`` may be left out (null): it is then derived from
+    the domain's facts (:meth:`Domain.derive_search_settings`, `docs/extending.md` §3). The
+    paper's domains give every one.
     """
 
     _target_: str = MISSING
     name: str = MISSING
     label: str | None = None
-    x0: List[float] = MISSING
-    sigma0: float = MISSING
+    x0: Optional[List[float]] = None
+    sigma0: Optional[float] = None
     map_elites: MapElitesConfig = dataclasses.field(default_factory=MapElitesConfig)
     final_archive: ArchiveConfig = dataclasses.field(default_factory=ArchiveConfig)
-    search_archive: ArchiveConfig = dataclasses.field(default_factory=ArchiveConfig)
-    downsample_dims: List[int] = MISSING
-    objective_norm: float = MISSING
-    reg_coeff: float = MISSING
+    search_archive: Optional[ArchiveConfig] = None
+    downsample_dims: Optional[List[int]] = None
+    objective_norm: Optional[float] = None
+    reg_coeff: float = 1.0
 
 
 @dataclasses.dataclass(frozen=True)
@@ -313,17 +318,99 @@ class Domain(abc.ABC):
     downsample_dims: tuple[int, ...]
 
     def _init_common(self, cfg: Any) -> None:
-        """Sets the search settings every domain has (:class:`DomainSettings`)."""
+        """Sets the search settings every domain has (:class:`DomainSettings`); the ones left
+        out stay None until :meth:`derive_search_settings` (``build_domain`` calls it)."""
         self.settings = cfg
         self.name = str(cfg.name)
         self.label = str(cfg.label) if cfg.get("label") else self.name
-        self.x0 = np.asarray(cfg.x0, dtype=np.float64)
-        self.sigma0 = float(cfg.sigma0)
-        self.objective_norm = float(cfg.objective_norm)
         self.final_archive = ArchiveSpec.from_config(cfg.final_archive)
-        self.search_archive = ArchiveSpec.from_config(cfg.search_archive)
-        self.downsample_dims = tuple(int(d) for d in cfg.downsample_dims)
         self.reg_coeff = float(cfg.reg_coeff)
+        self.derived_settings: tuple[str, ...] = ()
+        self._set_search_settings(cfg)
+
+    def _set_search_settings(self, cfg: Any) -> None:
+        self.x0 = None if cfg.x0 is None else np.asarray(cfg.x0, dtype=np.float64)
+        self.sigma0 = None if cfg.sigma0 is None else float(cfg.sigma0)
+        self.objective_norm = None if cfg.objective_norm is None else float(cfg.objective_norm)
+        self.search_archive = (None if cfg.search_archive is None
+                               else ArchiveSpec.from_config(cfg.search_archive))
+        self.downsample_dims = (None if cfg.downsample_dims is None
+                                else tuple(int(d) for d in cfg.downsample_dims))
+
+    #: Derived defaults (:meth:`derive_search_settings`): σ shares of each entry's range and
+    #: the downsample archive's cells per block.
+    DERIVED_SIGMA0_SHARE = 0.1
+    DERIVED_ME_SIGMA_SHARE = 0.1
+    DERIVED_ME_BATCH = 30
+    DERIVED_DOWNSAMPLE = 5
+
+    def derive_search_settings(self) -> tuple[str, ...]:
+        """Fills the search settings the config left out (null) from the domain's facts, and
+        returns their keys (also :attr:`derived_settings`; the run logs them in one line).
+
+        The rules (`docs/extending.md` §3), each overridden by a value in the YAML:
+
+        * ``x0``: the centre of θ's nominal box (:attr:`theta`'s bounds);
+        * ``sigma0``: 0.1 × the narrowest entry's range (CMA-ES takes one step size for all
+          of θ; it adapts per direction from there);
+        * ``map_elites.x0``: ``x0``; ``map_elites.sigma``: 0.1 × each entry's range;
+          ``map_elites.batch_size``: 30;
+        * ``search_archive``: the final archive's cells and ranges, learning rate 0.1 and
+          ``threshold_min`` the objective range's low end (CMA-MAE's soft archive, App. A);
+          a domain with extra search measures must give it;
+        * ``downsample_dims``: each search-archive dim // 5, at least 1;
+        * ``objective_norm``: the largest magnitude of the objective range.
+
+        The paper's domains give every setting, so nothing is derived for them.
+
+        Raises:
+            ConfigError: ``search_archive`` left out by a domain whose search measures are
+                more than its measures.
+        """
+        from omegaconf import OmegaConf, open_dict
+
+        s = self.settings
+        fill: dict[str, Any] = {}
+        lo, hi = self.theta_lower, self.theta_upper
+        span = hi - lo
+        x0 = s.x0 if s.x0 is not None else ((lo + hi) / 2).tolist()
+        if s.x0 is None:
+            fill["x0"] = [float(v) for v in x0]
+        if s.sigma0 is None:
+            fill["sigma0"] = float(self.DERIVED_SIGMA0_SHARE * span.min())
+        if s.map_elites.x0 is None:
+            fill["map_elites.x0"] = [float(v) for v in x0]
+        if s.map_elites.sigma is None:
+            fill["map_elites.sigma"] = [float(v) for v in self.DERIVED_ME_SIGMA_SHARE * span]
+        if s.map_elites.batch_size is None:
+            fill["map_elites.batch_size"] = self.DERIVED_ME_BATCH
+        search = s.search_archive
+        if search is None:
+            require(len(self.search_measure_names) == len(self.measure_names),
+                    "domain.search_archive", f"{self.name} has search measures beyond its "
+                    f"measures ({', '.join(self.search_measure_names)}): give the search "
+                    "archive's dims and ranges")
+            search = {"dims": list(s.final_archive.dims), "ranges": [list(r) for r in
+                                                                      s.final_archive.ranges],
+                      "learning_rate": 0.1, "threshold_min": float(self.objective_range[0])}
+            fill["search_archive"] = search
+        if s.downsample_dims is None:
+            fill["downsample_dims"] = [max(1, int(d) // self.DERIVED_DOWNSAMPLE)
+                                       for d in search["dims"]]
+        if s.objective_norm is None:
+            norm = max(abs(float(v)) for v in self.objective_range)
+            fill["objective_norm"] = norm if norm > 0 else 1.0
+        if fill:
+            s = s.copy()
+            with open_dict(s):
+                for key, value in fill.items():
+                    if key == "search_archive":
+                        value = OmegaConf.merge(OmegaConf.structured(ArchiveConfig), value)
+                    OmegaConf.update(s, key, value, merge=False)
+            self.settings = s
+            self._set_search_settings(s)
+        self.derived_settings = tuple(fill)
+        return self.derived_settings
 
     # ------------------------------------------------------------------ derived facts
 
@@ -414,7 +501,7 @@ class Domain(abc.ABC):
         outside every scenario's time limit: compile a JIT kernel, load a model, run one
         throw-away episode. Keep it deterministic; it must not change later outcomes. An
         exception here fails the evaluation process with a message naming the domain
-        (`docs/extending.md` §5).
+        (`docs/extending.md` §4.5).
         """
 
     @abc.abstractmethod

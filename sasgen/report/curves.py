@@ -22,7 +22,7 @@ import pandas as pd
 from sasgen.report.runs import Group, metric_history
 from sasgen.report.stats import interpolate_curve, mean_se_curves
 from sasgen.report.tables import domain_of, label_of
-from sasgen.viz.figures import new_figure, save_figure
+from sasgen.viz.figures import new_figure, save_figure, wrap_title
 
 __all__ = ["GroupCurve", "collect_curves", "curve_colors", "curves_frame", "curves_on_grid",
            "draw_curves", "full_coverage", "plot_curves"]
@@ -164,7 +164,7 @@ def draw_curves(ax, curves: Sequence[GroupCurve], colors: Mapping[str, tuple], *
         if band.any():
             ax.fill_between(c.grid[band], (c.mean - c.se)[band], (c.mean + c.se)[band],
                             color=color, alpha=0.25, lw=0)
-    ax.set_title(title)
+    ax.set_title(wrap_title(title, 42))  # a panel is 4.6 in wide: ~42 characters at 12 pt
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
     ax.grid(alpha=0.3)

@@ -11,7 +11,7 @@ import os
 from pathlib import Path
 from typing import Any
 
-__all__ = ["FIGURE_DPI", "new_figure", "save_figure"]
+__all__ = ["FIGURE_DPI", "new_figure", "save_figure", "wrap_title"]
 
 #: Resolution of every saved PNG figure (dots per inch).
 FIGURE_DPI = 200
@@ -43,3 +43,11 @@ def save_figure(fig, path: str | os.PathLike, *, dpi: int = FIGURE_DPI) -> Path:
     path = Path(path)
     fig.savefig(path, dpi=dpi)
     return path
+
+
+def wrap_title(text: str, width: int) -> str:
+    """``text`` broken into lines of at most ``width`` characters (words kept whole), so that
+    a long domain label or run title is not cut off at a panel's edge."""
+    import textwrap
+
+    return "\n".join(textwrap.wrap(text, width)) if text else ""

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import os
 
-from sasgen.viz.figures import new_figure, save_figure
+from sasgen.viz.figures import new_figure, save_figure, wrap_title
 
 __all__ = ["save_archive_heatmap"]
 
@@ -39,6 +39,6 @@ def save_archive_heatmap(
                          cbar_kwargs={"label": objective_name})
     ax.set_xlabel(measure_names[0])
     ax.set_ylabel(measure_names[1])
-    ax.set_title(title)
+    ax.set_title(wrap_title(title, 60))
     fig.tight_layout()
     return os.fspath(save_figure(fig, path))

@@ -155,3 +155,18 @@ def test_the_reading_commands_keep_mlflow_info_lines_off_the_terminal(tmp_path):
     client_for(uri).search_experiments()
     assert logging.getLogger("mlflow").level == logging.WARNING
     assert logging.getLogger("alembic").level == logging.WARNING
+
+
+def test_a_long_domain_label_is_wrapped_not_cut(tmp_path):
+    """The curves' panel title wraps a long label into lines that fit the panel."""
+    from sasgen.report.curves import draw_curves
+    from sasgen.viz.figures import new_figure, wrap_title
+
+    label = "Highway merging with IDM/MOBIL drivers and an aggressive ego vehicle (ramp)"
+    fig = new_figure(figsize=(4.6, 3.6))
+    ax = fig.add_subplot()
+    draw_curves(ax, [], {}, title=label)
+    lines = ax.get_title().split("\n")
+    assert len(lines) > 1 and all(len(line) <= 42 for line in lines)
+    assert " ".join(lines) == label
+    assert wrap_title("", 10) == "" and wrap_title("short", 10) == "short"

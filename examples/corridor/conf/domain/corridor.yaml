@@ -3,24 +3,13 @@
 _target_: corridor_domain.CorridorDomain
 name: corridor
 label: Robot and human in a corridor
-# search settings (DomainSettings)
+# search settings (DomainSettings): the rest (MAP-Elites' sigmas, the search archive, the
+# downsample archive, objective_norm, reg_coeff) are derived from the domain's facts
 x0: [8.0, 1.0, 2.0, 1.0, 1.0, 0.5, 2.0]   # the human walks towards the robot, pauses midway
 sigma0: 0.5
-map_elites:
-  x0: [8.0, 1.0, 2.0, 1.0, 1.0, 0.5, 2.0]
-  sigma: [0.5, 0.2, 0.5, 0.2, 0.1, 0.1, 0.5]
-  batch_size: 20
 final_archive:
   dims: [36, 30]
   ranges: [[0.0, 180.0], [0.0, 0.6]]
-search_archive:
-  dims: [36, 30]
-  ranges: [[0.0, 180.0], [0.0, 0.6]]
-  learning_rate: 0.1
-  threshold_min: 0.0
-downsample_dims: [6, 5]
-objective_norm: 20.0
-reg_coeff: 1.0
 # the simulation (CorridorSettings in corridor_domain.py)
 length: 10.0
 width: 2.0
