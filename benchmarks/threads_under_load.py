@@ -9,8 +9,9 @@ torch's default (all cores) and with the count sasgen picks for a job (``sasgen.
 alternating rounds. Prints the best and median ms per call and the ratio to 1 thread.
 
 ``--run`` times whole short runs instead (DSAS, teleop, ``experiment=fast``, 400 evaluations,
-seed 1) beside the busy processes: sasgen's rule (``threads`` = the job's CPUs, the search
-process on one thread), the earlier rule (torch's pool at the job's CPUs:
+seed 1) beside the busy processes: sasgen's rule (``threads`` unset: the CPUs the other
+processes leave free at the start, the search process on one thread), all the job's CPUs
+(``threads=N``), the earlier rule (torch's pool at the job's CPUs:
 ``surrogate.inference.num_threads``) and ``threads=1``, and checks that the first and the last
 give the same archive.
 """
@@ -46,7 +47,8 @@ def _runs(load: int) -> None:
     cpus = available_cpus()
     base = ["experiment=fast", "algo=dsas", "domain=teleop", "budget=400", "seed=1",
             "progress=false", "tracking.enabled=false", "checkpoint=false"]
-    variants = {f"sasgen rule (threads={cpus}, search on 1)": [f"threads={cpus}"],
+    variants = {"sasgen rule (threads unset: the CPUs the load leaves free)": [],
+                f"all CPUs (threads={cpus}, search on 1)": [f"threads={cpus}"],
                 f"earlier rule (torch pool {cpus})": [f"threads={cpus}",
                                                       f"surrogate.inference.num_threads={cpus}"],
                 "threads=1": ["threads=1"]}

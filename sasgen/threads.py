@@ -8,7 +8,13 @@ and on the other jobs), so by default a job uses the CPUs it actually has:
 2. under SLURM, ``SLURM_CPUS_PER_TASK``;
 3. inside a sweep whose launcher runs jobs side by side, the launcher's share: ``available //
    n_jobs`` for joblib (``hydra/launcher=local_parallel``), ``cpus_per_task`` for submitit;
-4. otherwise the CPUs the process may run on: its affinity mask, capped by a cgroup CPU quota.
+4. otherwise the CPUs the process may run on (its affinity mask, capped by a cgroup CPU
+   quota), less the CPUs other processes keep busy when the job starts (:func:`busy_cpus`,
+   measured over a fraction of a second), and at least one.
+
+Only the evaluation children follow this count; the search process always runs one thread
+(:func:`apply_threads`), so the archive is the same whatever the count, and so whatever the load
+(``tests/test_threads.py``).
 """
 
 from __future__ import annotations
@@ -16,10 +22,11 @@ from __future__ import annotations
 import logging
 import math
 import os
+import time
 from pathlib import Path
 from typing import Any
 
-__all__ = ["apply_threads", "available_cpus", "job_threads"]
+__all__ = ["apply_threads", "available_cpus", "busy_cpus", "job_threads"]
 
 log = logging.getLogger("sasgen")
 
@@ -55,6 +62,27 @@ def available_cpus() -> int:
     return max(1, min(n, quota) if quota else n)
 
 
+def _cpu_times(stat: Path) -> tuple[int, int]:
+    """(all, idle) jiffies of the machine's first ``/proc/stat`` line (idle + iowait)."""
+    vals = [int(v) for v in stat.read_text().splitlines()[0].split()[1:9]]
+    return sum(vals), vals[3] + (vals[4] if len(vals) > 4 else 0)
+
+
+def busy_cpus(window_s: float = 0.3, stat: Path = Path("/proc/stat")) -> float | None:
+    """CPUs the machine's processes keep busy, averaged over ``window_s`` seconds (Linux
+    ``/proc/stat``), or None where that cannot be read. Measured at a job's start, before it
+    starts any work of its own, it is the load of the other processes."""
+    try:
+        all0, idle0 = _cpu_times(stat)
+        time.sleep(window_s)
+        all1, idle1 = _cpu_times(stat)
+    except (OSError, ValueError, IndexError):
+        return None
+    if all1 <= all0:
+        return None
+    return (1.0 - (idle1 - idle0) / (all1 - all0)) * (os.cpu_count() or 1)
+
+
 def _launcher_share(launcher: Any, available: int) -> int | None:
     """Threads per job for a Hydra launcher config that runs jobs side by side, else None."""
     if launcher is None:
@@ -82,7 +110,8 @@ def job_threads(explicit: int | None = None, *, launcher: Any = None,
         env: Environment to read ``SLURM_CPUS_PER_TASK`` from (default ``os.environ``).
 
     Returns:
-        ``(threads, source)`` with source ``explicit`` | ``slurm`` | ``launcher`` | ``cpus``.
+        ``(threads, source)`` with source ``explicit`` | ``slurm`` | ``launcher`` | ``cpus`` |
+        ``load`` (the CPUs less those other processes keep busy).
     """
     if explicit:
         return int(explicit), "explicit"
@@ -94,6 +123,13 @@ def job_threads(explicit: int | None = None, *, launcher: Any = None,
     share = _launcher_share(launcher, available)
     if share is not None:
         return share, "launcher"
+    busy = busy_cpus()
+    if busy is not None and round(busy) >= 1 and available > 1:
+        n = max(1, available - round(busy))
+        if n < available:
+            log.info("threads: %d of %d CPUs (%.1f CPUs busy with other work; threads=N "
+                     "overrides)", n, available, busy)
+            return n, "load"
     return available, "cpus"
 
 

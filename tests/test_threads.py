@@ -27,12 +27,38 @@ def test_slurm_cpus_per_task_before_the_launcher():
 
 def test_launcher_share(monkeypatch):
     monkeypatch.setattr(T, "available_cpus", lambda: 8)
+    monkeypatch.setattr(T, "busy_cpus", lambda: 0.0)  # a quiet machine
     assert T.job_threads(None, launcher=JOBLIB, env={}) == (4, "launcher")
     assert T.job_threads(None, launcher=OmegaConf.merge(JOBLIB, {"n_jobs": 16}), env={}) == (1, "launcher")
     assert T.job_threads(None, launcher=OmegaConf.merge(JOBLIB, {"n_jobs": -1}), env={}) == (1, "launcher")
     assert T.job_threads(None, launcher=SUBMITIT, env={}) == (8, "launcher")  # capped by the CPUs
     assert T.job_threads(None, launcher=BASIC, env={}) == (8, "cpus")  # sequential sweeps
     assert T.job_threads(None, launcher=None, env={}) == (8, "cpus")
+
+
+def test_the_count_follows_the_load_at_the_start(monkeypatch):
+    """With no setting, launcher or SLURM count, the job takes the CPUs other processes leave
+    free when it starts (the archive does not depend on it: test_archive_is_independent...)."""
+    monkeypatch.setattr(T, "available_cpus", lambda: 8)
+    for busy, want in [(0.0, (8, "cpus")), (0.4, (8, "cpus")), (1.2, (7, "load")),
+                       (3.6, (4, "load")), (12.0, (1, "load")), (None, (8, "cpus"))]:
+        monkeypatch.setattr(T, "busy_cpus", lambda b=busy: b)
+        assert T.job_threads(None, launcher=None, env={}) == want, busy
+    monkeypatch.setattr(T, "busy_cpus", lambda: 5.0)
+    assert T.job_threads(2, launcher=None, env={}) == (2, "explicit")  # a setting wins
+    assert T.job_threads(None, launcher=JOBLIB, env={}) == (4, "launcher")
+
+
+def test_busy_cpus_from_two_reads_of_proc_stat(monkeypatch):
+    """(1 − idle share of the jiffies between two reads) × the CPU count."""
+    reads = iter([(1000, 600), (1400, 800)])  # 400 jiffies, 200 idle: half the CPUs busy
+    monkeypatch.setattr(T, "_cpu_times", lambda stat: next(reads))
+    monkeypatch.setattr(os, "cpu_count", lambda: 4)
+    assert T.busy_cpus(window_s=0.0) == pytest.approx(2.0)
+    monkeypatch.undo()
+    assert T.busy_cpus(window_s=0.0, stat=T.Path("/nonexistent/stat")) is None
+    measured = T.busy_cpus(window_s=0.05)
+    assert measured is None or 0.0 <= measured <= (os.cpu_count() or 1)
 
 
 def test_available_cpus_reads_affinity_and_cgroup_quota(tmp_path, monkeypatch):
