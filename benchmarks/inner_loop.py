@@ -115,7 +115,7 @@ def main() -> None:
                                   "surrogate.training.epochs=10",
                                   f"surrogate.inference.dtype={dtype}"])
             domain = build_domain(cfg.domain)
-            search = algorithm_class(cfg.algo.kind)(domain=domain, algo_cfg=cfg.algo,
+            search = algorithm_class(cfg.algo)(domain=domain, algo_cfg=cfg.algo,
                                              surrogate_cfg=cfg.surrogate, budget=10_000, seed=0)
             if state is None:
                 state = _synthetic_state(domain, search)

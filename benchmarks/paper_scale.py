@@ -87,7 +87,7 @@ def time_inner(algo: str, domain_name: str, itrs: int, device: str = "cpu") -> f
     cfg = compose_config([f"algo={algo}", f"domain={domain_name}", f"device={device}",
                           "surrogate.training.epochs=10"])
     domain = build_domain(cfg.domain)
-    search = algorithm_class(cfg.algo.kind)(domain=domain, algo_cfg=cfg.algo,
+    search = algorithm_class(cfg.algo)(domain=domain, algo_cfg=cfg.algo,
                                      surrogate_cfg=cfg.surrogate, budget=BUDGET, seed=0,
                                      device=device)
     rng = np.random.default_rng(1)

@@ -109,7 +109,7 @@ def passes(domain_name: str):
                           "experiment=cpu_preset", "surrogate.training.epochs=2",
                           "surrogate.training.min_steps=0"])
     domain = build_domain(cfg.domain)
-    search = algorithm_class("dsas").from_config(cfg, domain)
+    search = algorithm_class(cfg.algo).from_config(cfg, domain)
     rng = np.random.default_rng(0)
     search.dataset = synthetic_dataset(domain, 512, rng)
     model = search.model

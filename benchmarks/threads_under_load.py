@@ -60,6 +60,13 @@ def _runs(load: int) -> None:
     try:
         import tempfile
 
+        # An untimed warm-up run first: the first run of a process pays the imports, the
+        # simulator's start and the allocator's first growth, which would count against
+        # whichever variant came first.
+        with tempfile.TemporaryDirectory() as tmp:
+            warm = [o for o in base if not o.startswith(("budget=", "seed="))]
+            run(compose_config([*warm, "budget=120", "seed=2", "threads=1"]),
+                output_dir=Path(tmp) / "warm")
         for label, extra in variants.items():
             with tempfile.TemporaryDirectory() as tmp:
                 t0 = time.perf_counter()
@@ -103,7 +110,7 @@ def main() -> None:
     default = torch.get_num_threads()
     cfg = compose_config(["algo=sas", "domain=teleop", "device=cpu"])
     domain = build_domain(cfg.domain)
-    search = algorithm_class(cfg.algo.kind)(domain=domain, algo_cfg=cfg.algo, surrogate_cfg=cfg.surrogate,
+    search = algorithm_class(cfg.algo)(domain=domain, algo_cfg=cfg.algo, surrogate_cfg=cfg.surrogate,
                                      budget=10_000, seed=0)
     scorer = SurrogateScorer(search.model, domain)
     x = domain.sample_uniform(np.random.default_rng(0), 296)

@@ -94,7 +94,7 @@ def help_text() -> str:
     for cmd, what in _COMMANDS:
         lines += [f"  {cmd}", f"      {what}"]
     lines += ["", "more: --cfg job prints the composed config of the given overrides,",
-              "      --hydra-help lists Hydra's own flags, README.md explains every option.", ""]
+              "      --hydra-help lists Hydra's own flags; README.md and docs/ explain the options.", ""]
     return "\n".join(lines)
 
 
@@ -108,24 +108,25 @@ def experiment(cfg: DictConfig) -> float:
     """Runs one experiment and returns its final QD-score (for Hydra sweepers)."""
     global _task_started
     _task_started = True
+    from sasgen.assembly import assemble, validate
     from sasgen.checkpoint import CheckpointError
-    from sasgen.config import ConfigError, validate
+    from sasgen.config import ConfigError
 
     try:
         # Before the heavy imports (pyribs, torch, pybullet, mlflow: seconds): a bad value fails
-        # at once, with one line naming its key.
-        validate(cfg, check_services=True)
+        # at once, with one line naming its key. The domain built here is the run's.
+        validated = validate(cfg, check_services=True)
         from sasgen.run import run
 
         hc = HydraConfig.get()
         overrides = " ".join(hc.overrides.task)
         multirun = hc.mode is not None and hc.mode.name == "MULTIRUN"
         if not multirun:
-            scale_notice(cfg, list(hc.overrides.task))
-        result = run(cfg, output_dir=hc.runtime.output_dir, validated=True,
-                     tags={"hydra_overrides": overrides,
-                           "hydra_job": str(hc.job.num) if multirun else "single"},
-                     launcher=hc.launcher if multirun else None)
+            scale_notice(validated.cfg, list(hc.overrides.task))
+        assembly = assemble(validated, output_dir=hc.runtime.output_dir,
+                            launcher=hc.launcher if multirun else None)
+        result = run(assembly, tags={"hydra_overrides": overrides,
+                                     "hydra_job": str(hc.job.num) if multirun else "single"})
     except (ConfigError, CheckpointError) as exc:
         # A bad value or an unusable checkpoint: one clean line, exit status 2, no traceback.
         if isinstance(exc, ConfigError) and not cfg.get("resume"):
@@ -244,8 +245,9 @@ def main() -> None:
     """The ``sasgen`` command: ``--help`` / ``-h`` print :func:`help_text`, all else goes to Hydra.
 
     Hydra composes the config once. Its errors reach this function (``HYDRA_FULL_ERROR``) so
-    that a bad override is one line and exit status 2, like a bad value (:func:`validate`),
-    instead of Hydra's multi-line message; an error inside a run keeps its full traceback.
+    that a bad override is one line and exit status 2, like a bad value
+    (:func:`sasgen.assembly.validate`), instead of Hydra's multi-line message; an error inside a
+    run keeps its full traceback.
     """
     argv = sys.argv[1:]
     if any(a in ("-h", "--help") for a in argv):

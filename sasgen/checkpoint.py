@@ -15,6 +15,7 @@ that sasgen did not write with that key is refused before any byte of it is unpi
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import hmac
 import json
@@ -24,7 +25,7 @@ import secrets
 from pathlib import Path
 from typing import Any
 
-from omegaconf import OmegaConf
+from omegaconf import DictConfig, OmegaConf
 
 import sasgen
 
@@ -47,16 +48,30 @@ class CheckpointError(RuntimeError):
 
 
 def config_fingerprint(cfg: Any) -> str:
-    """Hash of the config parts that determine the search (everything but volatile keys)."""
+    """Hash of the config parts that determine the search (everything but volatile keys).
+
+    The domain and the algorithm count as their schemas type them: the same run with or
+    without a schema's defaults spelled out has one fingerprint. A node typed already (the
+    run's config, :attr:`sasgen.assembly.Validated.cfg`) is taken as it is; a plain one is
+    typed here.
+    """
+    def typed(key: str) -> bool:
+        node = cfg.get(key) if isinstance(cfg, DictConfig) else None
+        return isinstance(node, DictConfig) and dataclasses.is_dataclass(OmegaConf.get_type(node))
+
+    plain_domain, plain_algo = not typed("domain"), not typed("algo")
     container = OmegaConf.to_container(cfg, resolve=True, enum_to_str=True)
     container = {k: v for k, v in container.items() if k not in _VOLATILE}
-    if isinstance(container.get("domain"), dict):
-        # The domain as its schema types it: the same run with or without the schema's
-        # defaults spelled out has one fingerprint.
+    if isinstance(container.get("domain"), dict) and plain_domain:
         from sasgen.domains import domain_settings
 
         container["domain"] = OmegaConf.to_container(domain_settings(container["domain"]),
                                                      resolve=True, enum_to_str=True)
+    if isinstance(container.get("algo"), dict) and plain_algo:
+        from sasgen.algorithms.registry import algorithm_settings
+
+        container["algo"] = OmegaConf.to_container(algorithm_settings(container["algo"]),
+                                                   resolve=True, enum_to_str=True)
     blob = json.dumps(container, sort_keys=True, default=str)
     return hashlib.sha256(blob.encode()).hexdigest()[:16]
 

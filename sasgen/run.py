@@ -1,7 +1,9 @@
 """One experiment, top to bottom: config -> domain + algorithm -> evaluations -> archives -> tracker.
 
-:func:`run` is what ``python -m sasgen`` calls with the composed Hydra config; tests call it
-directly with a composed config and a temporary output directory.
+:func:`run` executes what :mod:`sasgen.assembly` composed (the validated config, the domain and
+the algorithm, built once): ``python -m sasgen`` hands it an :class:`~sasgen.assembly.Assembly`;
+tests call it directly with a composed config and a temporary output directory, which it
+assembles first.
 """
 
 from __future__ import annotations
@@ -16,15 +18,14 @@ import time
 from pathlib import Path
 from typing import Any
 
-from omegaconf import DictConfig, OmegaConf, open_dict
+from omegaconf import DictConfig, OmegaConf
 
-from sasgen.algorithms.base import ALGORITHM_DEPENDENT_KEYS, SearchAlgorithm
-from sasgen.algorithms.registry import algorithm_class
-from sasgen.checkpoint import config_fingerprint, load_checkpoint, save_checkpoint
-from sasgen.config import ConfigError, validate
-from sasgen.domains import Domain, build_domain
-from sasgen.eval import build_evaluator
-from sasgen.threads import apply_threads, cpu_model, job_threads
+from sasgen.algorithms.base import SearchAlgorithm, algorithm_dependent_keys
+from sasgen.algorithms.registry import algorithm_class, builtin_algorithm_classes
+from sasgen.assembly import Assembly, assemble, build_algorithm
+from sasgen.checkpoint import save_checkpoint
+from sasgen.domains import Domain
+from sasgen.threads import cpu_model
 from sasgen.tracking import Progress, Sink, Tracker, build_sinks
 from sasgen.tracking.base import flatten
 
@@ -47,11 +48,6 @@ class RunResult:
     output_dir: Path
     run_id: str | None
     metrics: dict[str, float]
-
-
-def build_algorithm(cfg: DictConfig, domain: Domain) -> SearchAlgorithm:
-    """The search algorithm registered as ``cfg.algo.kind`` (:mod:`sasgen.algorithms.registry`)."""
-    return algorithm_class(cfg.algo.kind).from_config(cfg, domain)
 
 
 #: Settings of Dask evaluation only.
@@ -79,40 +75,60 @@ def domain_facts(domain: Domain) -> dict[str, Any]:
     }
 
 
-def _params(cfg: DictConfig, domain: Domain | None = None) -> dict:
-    """The run's MLflow params: the flattened, resolved config, less what does not apply, and
-    the domain's facts (:func:`domain_facts`).
+def algorithm_facts(algo_cls: type[SearchAlgorithm]) -> dict[str, Any]:
+    """The algorithm class's own facts a run logs (``facts.*`` params), so that reports name
+    and order an algorithm from outside the package without its code: its label and rank."""
+    facts: dict[str, Any] = {}
+    if algo_cls.label is not None:
+        facts["facts.algo_label"] = algo_cls.label
+    if algo_cls.report_rank is not None:
+        facts["facts.algo_rank"] = algo_cls.report_rank
+    return facts
 
-    Left out: the algorithm-dependent settings (:data:`ALGORITHM_DEPENDENT_KEYS`) the run's
-    algorithm does not read (its :attr:`~SearchAlgorithm.config_keys`: no ``surrogate.*`` for
-    the model-free baselines), and the Dask settings of a local run.
+
+def _params(cfg: DictConfig, domain: Domain | None = None,
+            algo_cls: type[SearchAlgorithm] | None = None) -> dict:
+    """The run's MLflow params: the flattened, resolved config, less what does not apply, and
+    the facts of the domain and of the algorithm (:func:`domain_facts`,
+    :func:`algorithm_facts`).
+
+    Left out: the algorithm-dependent settings (:func:`algorithm_dependent_keys` of the
+    built-in algorithms and the run's own) the run's algorithm does not read (its
+    :attr:`~SearchAlgorithm.config_keys`: no ``surrogate.*`` for the model-free baselines),
+    and the Dask settings of a local run.
     """
-    flat = flatten(OmegaConf.to_container(cfg, resolve=True, enum_to_str=True))
-    reads = algorithm_class(cfg.algo.kind).config_keys
-    unused = tuple(k for k in ALGORITHM_DEPENDENT_KEYS if k not in reads)
+    algo_cls = algo_cls or algorithm_class(cfg.algo)
+    container = OmegaConf.to_container(cfg, resolve=True, enum_to_str=True)
+    # every setting of the algorithm's schema (typed already in a run's config)
+    container["algo"] = OmegaConf.to_container(algo_cls.settings(cfg.algo), resolve=True,
+                                               enum_to_str=True)
+    flat = flatten(container)
+    dependent = algorithm_dependent_keys(*builtin_algorithm_classes(), algo_cls)
+    unused = tuple(k for k in dependent if k not in algo_cls.config_keys)
     if str(cfg.eval.kind) != "dask":
         unused += _DASK_ONLY
     params = {k: v for k, v in flat.items()
               if not any(k == u or k.startswith(u + ".") for u in unused)}
     if domain is not None:
         params.update(domain_facts(domain))
+    params.update(algorithm_facts(algo_cls))
     return params
 
 
 def _replay_local_record(sink: Sink, cfg: DictConfig, domain: Domain, output_dir: Path,
-                         itr: int) -> None:
+                         algo: SearchAlgorithm) -> None:
     """Fills a new MLflow run (its store lost the resumed run) from the local record: params,
     tags and every metric row of ``metrics.jsonl`` up to the checkpoint's iteration."""
     import json
 
-    sink.log_params(_params(cfg, domain))
-    sink.set_tags({"output_dir": str(output_dir), "resumed_at_itr": str(itr)})
+    sink.log_params(_params(cfg, domain, type(algo)))
+    sink.set_tags({"output_dir": str(output_dir), "resumed_at_itr": str(algo.itr)})
     path = output_dir / "metrics.jsonl"
     if path.exists():
         for line in path.read_text().splitlines():
             row = json.loads(line)
             step = int(row.pop("step"))
-            if row.get(ITR_METRIC, 0) <= itr:
+            if row.get(ITR_METRIC, 0) <= algo.itr:
                 sink.log_metrics({k: float(v) for k, v in row.items() if v is not None}, step)
 
 
@@ -144,7 +160,11 @@ def _write_artifacts(algo: SearchAlgorithm, cfg: DictConfig, output_dir: Path) -
         objective_name=domain.objective.axis_label,
         vmin=lo, vmax=hi,
     )
-    out.append((Path(path), "heatmaps"))
+    if path is not None:  # None: an archive of 3+ measures has no heatmap
+        out.append((Path(path), "heatmaps"))
+    else:
+        log.info("no final-archive heatmap: the archive has %d measures (a heatmap shows 2)",
+                 algo.final_archive.measure_dim)
     path = output_dir / "failures.csv"
     with open(path, "w", newline="") as f:
         w = csv.writer(f)
@@ -231,9 +251,9 @@ def _catch_sigterm() -> Any:
 
 
 def run(
-    cfg: DictConfig,
+    cfg: DictConfig | Assembly,
     *,
-    output_dir: str | os.PathLike,
+    output_dir: str | os.PathLike | None = None,
     extra_sinks: list[Sink] | None = None,
     tags: dict[str, str] | None = None,
     launcher: Any = None,
@@ -242,54 +262,37 @@ def run(
     """Runs (or resumes) one experiment.
 
     Args:
-        cfg: The composed config (``Config`` schema).
-        output_dir: Where this run writes everything (Hydra's runtime output dir).
+        cfg: What :func:`sasgen.assembly.assemble` composed, or a composed config
+            (``Config`` schema), which is assembled here first.
+        output_dir: Where this run writes everything (Hydra's runtime output dir); with a
+            config only (an :class:`~sasgen.assembly.Assembly` holds its own).
         extra_sinks: Additional tracker sinks (tests use :class:`MemorySink`).
         tags: Extra run tags (``python -m sasgen`` adds the Hydra overrides).
-        launcher: The Hydra launcher config of a multirun job; sizes the job's thread pools
-            (:mod:`sasgen.threads`).
-        validated: ``cfg`` has passed :func:`~sasgen.config.validate` with the service checks
-            already (``python -m sasgen`` checks it before the heavy imports).
+        launcher: With a config: the Hydra launcher config of a multirun job; sizes the job's
+            thread pools (:mod:`sasgen.threads`).
+        validated: With a config: its services were checked already, so
+            :func:`~sasgen.assembly.validate` checks its values only.
     """
-    if not validated:
-        validate(cfg, check_services=True)
-    threads, threads_source = job_threads(cfg.get("threads"), launcher=launcher)
-    apply_threads(threads)
-    output_dir = Path(output_dir)
-    run_id = None
-    domain = build_domain(cfg.domain)
-    if domain.derived_settings:
-        log.info("%s: search settings derived from the domain's facts (docs/extending.md §3): "
-                 "%s", domain.name, ", ".join(f"domain.{k}" for k in domain.derived_settings))
-    # From here on the domain node is the typed settings (the domain schema's defaults and
-    # enums included): the logged params, config.yaml and the fingerprint show every setting.
-    cfg = cfg.copy()
-    with open_dict(cfg):
-        cfg.domain = domain.settings
-    fingerprint = config_fingerprint(cfg)
-    if cfg.resume:
-        output_dir = Path(str(cfg.resume))
-        state = load_checkpoint(output_dir, fingerprint=fingerprint)
-        algo: SearchAlgorithm = build_algorithm(cfg, domain)
-        algo.load_state_dict(state["algo"])
-        run_id = state.get("run_id")
-        log.info("resuming %s at iteration %d (%d evaluations done)", output_dir, algo.itr, algo.evals)
+    if isinstance(cfg, Assembly):
+        if output_dir is not None or launcher is not None:
+            raise TypeError("run(): an Assembly holds its output_dir and threads already")
+        assembly = cfg
     else:
-        used = [n for n in ("checkpoint.pkl", "metrics.jsonl", "DONE") if (output_dir / n).exists()]
-        if used:
-            raise ConfigError(
-                f"invalid config: hydra.run.dir: {output_dir} already holds a run ({', '.join(used)}); "
-                "refusing to mix two runs in one folder (resume it with resume=<dir>, or choose "
-                "another folder)")
-        algo = build_algorithm(cfg, domain)
+        if output_dir is None:
+            raise TypeError("run(): a config needs output_dir")
+        assembly = assemble(cfg, output_dir=output_dir, launcher=launcher,
+                            check_services=not validated)
+    cfg, domain, algo = assembly.cfg, assembly.domain, assembly.algorithm
+    output_dir, run_id = assembly.output_dir, assembly.run_id
+    threads, threads_source = assembly.threads, assembly.threads_source
     output_dir.mkdir(parents=True, exist_ok=True)
 
     tracker = Tracker(build_sinks(cfg, output_dir, run_id) + list(extra_sinks or []))
     replaced = [s for s in tracker.sinks if getattr(s, "replaces", None)]
     if replaced:
-        _replay_local_record(replaced[0], cfg, domain, output_dir, algo.itr)
+        _replay_local_record(replaced[0], cfg, domain, output_dir, algo)
     if run_id is None:
-        tracker.log_params(_params(cfg, domain))
+        tracker.log_params(_params(cfg, domain, type(algo)))
         tracker.set_tags({"output_dir": str(output_dir), "status": "running",
                           "threads": str(threads), "threads_source": threads_source,
                           **machine_tags(), **(tags or {})})
@@ -310,7 +313,7 @@ def run(
     finished = (algo.itr, algo.evals)  # the last outer iteration logged and checkpointed
     previous_sigterm = _catch_sigterm()
     try:
-        with progress.logging(), build_evaluator(cfg.eval, cfg.domain, threads=threads) as evaluator:
+        with progress.logging(), assembly.build_evaluator() as evaluator:
             evaluator.progress = progress.advance if progress.active else None
             while not algo.done:
                 metrics = algo.iterate(evaluator)
@@ -322,7 +325,7 @@ def run(
                 if cfg.checkpoint:
                     t0 = time.perf_counter()
                     save_checkpoint(output_dir, {"algo": algo.state_dict(), "run_id": run_id,
-                                                 "fingerprint": fingerprint})
+                                                 "fingerprint": assembly.fingerprint})
                     checkpoint_s = time.perf_counter() - t0
                 finished = (algo.itr, algo.evals)
                 progress.set(algo.evals, qd=metrics["archive/qd_score"],

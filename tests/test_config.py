@@ -7,7 +7,8 @@ from hydra.errors import ConfigCompositionException, MissingConfigException
 from omegaconf import OmegaConf
 from support import compose_config
 
-from sasgen.config import ConfigError, validate
+from sasgen.assembly import validate
+from sasgen.config import ConfigError
 from sasgen.domains import build_domain
 
 ALGOS = ["random", "map_elites", "cma_mae", "sas", "dsas"]
@@ -18,8 +19,10 @@ DOMAINS = ["teleop", "teleop_blend", "collab1", "collab2", "collab1_human"]
 @pytest.mark.parametrize("domain", DOMAINS)
 def test_every_algo_domain_composes_and_validates(algo, domain):
     cfg = compose_config([f"algo={algo}", f"domain={domain}"])
-    validate(cfg)
-    assert cfg.algo.kind == algo
+    checked = validate(cfg)
+    assert checked.algorithm_class.__module__ + "." + checked.algorithm_class.__name__ == \
+        cfg.algo._target_
+    assert cfg.algo.name == algo and checked.cfg.algo.name == algo
     assert cfg.domain.name == domain
     d, dom = cfg.domain, build_domain(cfg.domain)
     assert len(d.x0) == dom.solution_dim == len(dom.theta)
@@ -31,7 +34,7 @@ def test_every_algo_domain_composes_and_validates(algo, domain):
 
 def test_paper_settings():
     """Spot-check the paper's hyperparameters (docs/algorithms.md §2–§3)."""
-    cfg = compose_config(["algo=cma_mae", "domain=teleop"])
+    cfg = validate(compose_config(["algo=cma_mae", "domain=teleop"])).cfg  # schemas' defaults
     assert cfg.budget == 10_000
     assert (cfg.algo.num_emitters, cfg.algo.batch_size) == (8, 37)
     assert (cfg.algo.ranker, cfg.algo.selection_rule, cfg.algo.restart_rule) == ("imp", "mu", "basic")
@@ -39,7 +42,7 @@ def test_paper_settings():
     assert cfg.domain.search_archive.learning_rate == 0.1
     assert cfg.domain.search_archive.threshold_min == 0.0
     assert build_domain(cfg.domain).final_archive.learning_rate is None
-    dsas = compose_config(["algo=dsas", "domain=collab1"])
+    dsas = validate(compose_config(["algo=dsas", "domain=collab1"])).cfg
     assert dsas.algo.selection_rule == "filter" and dsas.algo.lr == 1.0
     assert dsas.algo.grad_opt == "gradient_ascent" and dsas.algo.inner_itrs == 10_000
     assert dsas.domain.sigma0 == 1.0 and list(dsas.domain.x0) == [0.0] * 9
@@ -112,11 +115,6 @@ def test_validation_names_the_key(override, key):
         (["device=tpu"], "device"),
         (["eval.kind=ray"], "eval.kind"),
         (["eval.isolation=thread"], "eval.isolation"),
-        (["algo.selection_rule=best"], "algo.selection_rule"),
-        (["algo.restart_rule=never"], "algo.restart_rule"),
-        (["algo=cma_mae", "algo.ranker=best"], "algo.ranker"),
-        (["algo=dsas", "algo.zero_parent=maybe"], "algo.zero_parent"),
-        (["algo=dsas", "algo.grad_opt=sgd"], "algo.grad_opt"),
         (["surrogate.model=gp"], "surrogate.model"),
         (["surrogate.architecture.predictor.fusion=middle"], "surrogate.architecture.predictor.fusion"),
         (["surrogate.inference.dtype=bf16"], "surrogate.inference.dtype"),
@@ -130,6 +128,30 @@ def test_bad_choices_fail_at_composition_naming_the_key(overrides, key):
         compose_config(overrides)
     text = f"{info.value} {info.value.__cause__}"
     assert key in text
+
+
+@pytest.mark.parametrize(
+    "overrides, key",
+    [
+        (["algo.selection_rule=best"], "algo.selection_rule"),
+        (["algo.restart_rule=never"], "algo.restart_rule"),
+        (["algo=cma_mae", "algo.ranker=best"], "algo.ranker"),
+        (["algo=dsas", "algo.zero_parent=maybe"], "algo.zero_parent"),
+        (["algo=dsas", "algo.grad_opt=sgd"], "algo.grad_opt"),
+        (["algo=dsas", "algo.inner_itrs=many"], "algo.inner_itrs"),
+        (["algo=sas", "algo.inner_iters=20"], "algo.inner_iters"),  # a typo of inner_itrs
+        (["algo=random", "algo.inner_itrs=20"], "algo.inner_itrs"),  # not random search's
+        (["algo._target_=nosuch.Algo"], "algo._target_"),
+        (["algo._target_=sasgen.config.Config"], "algo._target_"),
+    ],
+)
+def test_algorithm_settings_are_typed_by_the_algorithms_schema(overrides, key):
+    """The algo node is typed by its own class's schema when the config is validated, before
+    any work (as a domain's): a bad type, enum value or key names ``algo.<key>``. At
+    composition any key may be set without ``+``."""
+    cfg = compose_config(overrides)
+    with pytest.raises(ConfigError, match=f"invalid config: {key}:"):
+        validate(cfg)
 
 
 def test_surrogate_defaults_live_once():
@@ -196,7 +218,8 @@ def test_bfloat16_on_a_cpu_without_it_fails_before_work(monkeypatch):
     falls back to float32 there."""
     import torch
 
-    from sasgen.config import ConfigError, validate
+    from sasgen.assembly import validate
+    from sasgen.config import ConfigError
     from sasgen.surrogates import device as D
     from sasgen.surrogates import model as M
 
@@ -213,7 +236,7 @@ def test_bfloat16_on_a_cpu_without_it_fails_before_work(monkeypatch):
 
 def test_dsas_defaults_to_the_papers_zero_parent_behaviour():
     """algo.zero_parent defaults to keep (pyribs and the paper's runs); skip is an option."""
-    assert compose_config(["algo=dsas"]).algo.zero_parent == "keep"
+    assert validate(compose_config(["algo=dsas"])).cfg.algo.zero_parent == "keep"
     assert compose_config(["algo=dsas", "algo.zero_parent=skip"]).algo.zero_parent == "skip"
 
 
@@ -223,7 +246,7 @@ def test_the_fast_preset_composes_with_its_levers_and_validates(algo):
     levers, each at its measured value, and a config the run accepts."""
     from support import compose_config
 
-    from sasgen.config import validate
+    from sasgen.assembly import validate
 
     cfg = compose_config(["experiment=fast", f"algo={algo}", "domain=teleop"])
     validate(cfg)

@@ -18,7 +18,8 @@ import pytest
 from hydra.errors import ConfigCompositionException
 from support import compose_config
 
-from sasgen.config import ConfigError, validate
+from sasgen.assembly import validate
+from sasgen.config import ConfigError
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -41,8 +42,9 @@ PROBES = [
     (["domain=collab1", "domain.repair.time_limit_s=0"], "domain.repair.time_limit_s"),
     (["domain=collab1", "domain.final_archive.dims=[27,65,3]",
       "domain.final_archive.ranges=[[0.0,1.0],[0.0,1.0],[0.0,1.0]]"], "domain.final_archive.dims"),
-    (["algo.kind=nosuch"], "algo.kind"),
-    (["algo.kind=nosuch.module.Algo"], "algo.kind"),
+    (["algo._target_=nosuch"], "algo._target_"),
+    (["algo._target_=nosuch.module.Algo"], "algo._target_"),
+    (["algo=sas", "algo.unknown_key=1"], "algo.unknown_key"),
     (["algo=dsas", "algo.lr=-1"], "algo.lr"),
     (["algo=sas", "algo.inner_itrs=0"], "algo.inner_itrs"),
     (["algo=sas", "surrogate.training.lr=0"], "surrogate.training.lr"),
@@ -68,9 +70,10 @@ def test_probe_fails_early_naming_its_key(overrides, key):
     assert f"invalid config: {key}:" in str(info.value)
 
 
-# (bad enum values: tests/test_config.py::test_bad_choices_fail_at_composition_naming_the_key)
+# (bad enum values: tests/test_config.py::test_bad_choices_fail_at_composition_naming_the_key;
+# the algo node is typed at validation: test_algorithm_settings_are_typed_by_the_algorithms_schema)
 @pytest.mark.parametrize("override", ["tracking.heatmap_every=-1", "domain.teleop.max_time=1",
-                                      "algo.unknown_key=1"])
+                                      "eval.unknown_key=1"])
 def test_unknown_or_removed_keys_fail_at_composition(override):
     with pytest.raises(ConfigCompositionException):
         compose_config([override])
@@ -89,8 +92,8 @@ SEARCHPATH_HINT = (" (your own {g} configs, e.g. conf/{g}/{n}.yaml outside the p
     (["algo=algo_schema"], "invalid config: algo: no choice 'algo_schema'; choices: cma_mae, "
                            "dsas, map_elites, random, sas"
                            + SEARCHPATH_HINT.format(g="algo", n="algo_schema")),
-    (["algo.unknown_key=1"], "invalid config: algo.unknown_key: Key 'unknown_key' not in "
-                             "'AlgoConfig'"),
+    (["surrogate.unknown_key=1"], "invalid config: surrogate.unknown_key: Key 'unknown_key' "
+                                  "not in 'SurrogateConfig'"),
     (["seed=abc"], "invalid config: seed: Value 'abc' of type 'str' could not be converted to "
                    "Integer"),
     (["device=tpu"], "invalid config: device: Invalid value 'tpu', expected one of "

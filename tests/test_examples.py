@@ -193,12 +193,18 @@ def test_random_walk_checks_its_settings_and_resumes_exactly(corridor):
     from sasgen.config import ConfigError
 
     d = corridor()
-    cfg = OmegaConf.create({"algo": {"batch_size": 6, "extra": {"step_size": 0.1}},
-                            "budget": 40, "seed": 7})
+    algo = {"_target_": "my_algorithm.RandomWalk", "name": "my_random_walk", "batch_size": 6}
+    cfg = OmegaConf.create({"algo": RandomWalk.settings(algo), "budget": 40, "seed": 7})
+    assert cfg.algo.step_size == 0.1  # its schema's default
     RandomWalk.check_config(cfg, d)
-    bad = OmegaConf.merge(cfg, {"algo": {"extra": {"step_size": 0}}})
-    with pytest.raises(ConfigError, match=r"^invalid config: algo\.extra\.step_size: "):
+    bad = OmegaConf.merge(cfg, {"algo": {"step_size": 0}})
+    with pytest.raises(ConfigError, match=r"^invalid config: algo\.step_size: must be > 0"):
         RandomWalk.check_config(bad, d)
+    # Its schema types the settings: a wrong type or an unknown key is named.
+    with pytest.raises(ConfigError, match=r"^invalid config: algo\.step_size: "):
+        RandomWalk.settings({**algo, "step_size": "big"})
+    with pytest.raises(ConfigError, match=r"^invalid config: algo\.stepsize: "):
+        RandomWalk.settings({**algo, "stepsize": 0.2})
     evaluator = _InProcess(d)
     whole = RandomWalk.from_config(cfg, d)
     while not whole.done:
@@ -308,7 +314,9 @@ def test_every_algorithm_runs_from_outside(outside):
         assert run.info.status == "FINISHED", algo
         assert run.data.params["domain.name"] == "corridor"
         assert run.data.metrics["archive/qd_score"] > 0, algo
-    assert "algo.extra.step_size" in runs["my_random_walk"].data.params  # its config_keys
+    walk = runs["my_random_walk"].data.params
+    assert "algo.step_size" in walk and "algo.num_emitters" not in walk  # its config_keys
+    assert walk["facts.algo_label"] == "Random walk"
 
 
 def test_report_on_the_runs(outside):
@@ -318,6 +326,8 @@ def test_report_on_the_runs(outside):
     assert proc.returncode == 0, proc.stderr[-3000:]
     table = (out / "qd_table.md").read_text(encoding="utf-8")
     assert "corridor" in table or "Robot and human in a corridor" in table
+    # The example algorithm's label and rank come from its class (logged as facts.*).
+    assert table.index("DSAS") < table.index("Random Search") < table.index("Random walk")
 
 
 def test_explorer_on_a_run(outside):

@@ -96,7 +96,8 @@ def test_apply_threads_keeps_the_search_process_single_threaded(monkeypatch):
 def test_bad_thread_count_is_a_config_error(value):
     from support import compose_config
 
-    from sasgen.config import ConfigError, validate
+    from sasgen.assembly import validate
+    from sasgen.config import ConfigError
 
     cfg = compose_config([f"threads={value}"])
     with pytest.raises(ConfigError, match="threads"):

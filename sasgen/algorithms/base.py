@@ -17,22 +17,55 @@ from pathlib import Path
 from typing import Any, ClassVar
 
 import numpy as np
+from omegaconf import MISSING, DictConfig, OmegaConf
 
 from sasgen.domains.base import Domain, ScenarioResult
 from sasgen.eval.base import Evaluator
+from sasgen.plugins import typed_settings
 from sasgen.qd.archives import FINAL_EXTRA_FIELDS, archive_metrics, make_archive
 
-__all__ = ["ALGORITHM_DEPENDENT_KEYS", "SearchAlgorithm", "FailureRecord", "FAILED_OBJECTIVE"]
+__all__ = ["AlgoSettings", "FAILED_OBJECTIVE", "FailureRecord", "SearchAlgorithm",
+           "algorithm_dependent_keys"]
 
-#: Config keys (and sub-trees) that only some algorithms read: each algorithm declares the ones
-#: it reads (:attr:`SearchAlgorithm.config_keys`); a run's params leave out the others.
-ALGORITHM_DEPENDENT_KEYS = (
-    "algo.num_emitters", "algo.batch_size", "algo.ranker", "algo.selection_rule",
-    "algo.restart_rule", "algo.lr", "algo.grad_opt", "algo.normalize_grad", "algo.zero_parent",
-    "algo.inner_itrs", "algo.initial_sols", "algo.downsample", "algo.evals_per_itr", "algo.extra",
-    "surrogate",
-    "domain.x0", "domain.sigma0", "domain.map_elites", "domain.downsample_dims",
-)
+
+@dataclasses.dataclass
+class AlgoSettings:
+    """What every algorithm's config holds (``conf/algo/<name>.yaml``).
+
+    An algorithm's own schema subclasses this with its settings
+    (:attr:`SearchAlgorithm.settings_schema`); the ``algo`` node is typed by it when the config
+    is validated, so a mistyped key or a wrong type fails there, naming ``algo.<key>``.
+
+    Attributes:
+        _target_: Dotted path of the :class:`SearchAlgorithm` subclass (Hydra's convention,
+            as a domain's).
+        name: The algorithm's name in run names, tags and reports.
+        num_emitters: Emitters of a scheduler (an algorithm with one, or none, ignores it).
+        batch_size: Solutions each emitter asks per iteration (MAP-Elites takes the domain's).
+    """
+
+    _target_: str = MISSING
+    name: str = MISSING
+    num_emitters: int = 1
+    batch_size: int = 100
+
+
+#: Fields of :class:`AlgoSettings` every run reads: never left out of its params.
+_IDENTITY = ("_target_", "name")
+
+
+def algorithm_dependent_keys(*classes: type[SearchAlgorithm]) -> tuple[str, ...]:
+    """The config keys (and sub-trees) whose use depends on the algorithm, derived from
+    ``classes``: every ``algo.<field>`` of their settings schemas but the class and the name,
+    and every key they declare in :attr:`~SearchAlgorithm.config_keys` (the domain's search
+    settings, the surrogate). A run's params leave out those its own algorithm does not read.
+    """
+    keys: dict[str, None] = {}
+    for cls in classes:
+        keys.update((f"algo.{f.name}", None) for f in dataclasses.fields(cls.settings_schema)
+                    if f.name not in _IDENTITY)
+        keys.update((k, None) for k in cls.config_keys)
+    return tuple(keys)
 
 #: Objective told to a scheduler for a failed or skipped solution: far below threshold_min, so
 #: it never enters the search archive and ranks last in every emitter (`docs/algorithms.md` §6.2).
@@ -51,8 +84,8 @@ class FailureRecord:
 
 
 class SearchAlgorithm(abc.ABC):
-    """Base class of the QD search algorithms (registered by name in
-    :mod:`sasgen.algorithms.registry`; `docs/extending.md` §5 adds one).
+    """Base class of the QD search algorithms, named by ``algo._target_``
+    (:mod:`sasgen.algorithms.registry`; `docs/extending.md` §5 adds one).
 
     Subclasses implement :meth:`step`, one outer iteration, and :meth:`from_config`. Resume
     uses the state contract: :meth:`state_dict` is everything the search needs to continue
@@ -71,13 +104,23 @@ class SearchAlgorithm(abc.ABC):
     #: real loop (SAS / DSAS keep theirs per outer iteration, on surrogate predictions).
     search_archive: Any = None
 
+    #: The dataclass that types this algorithm's ``algo`` node (a subclass of
+    #: :class:`AlgoSettings`, next to the class); its defaults are the settings' defaults.
+    settings_schema: ClassVar[type[AlgoSettings]] = AlgoSettings
+
     #: The algorithm-dependent config keys (or sub-trees) this algorithm reads; the others of
-    #: :data:`ALGORITHM_DEPENDENT_KEYS` are not logged as the run's params.
+    #: :func:`algorithm_dependent_keys` are not logged as the run's params.
     config_keys: ClassVar[tuple[str, ...]] = ()
+
+    #: How reports name the algorithm (tables, legends); ``None``: its ``algo.name``.
+    label: ClassVar[str | None] = None
+    #: Where reports list it among the algorithms of a domain, lowest first (the built-ins
+    #: are 0-4, DSAS first); ``None``: after the ranked ones, alphabetically.
+    report_rank: ClassVar[float | None] = None
 
     def __init__(self, *, domain: Domain, algo_cfg: Any, budget: int, seed: int) -> None:
         self.domain = domain
-        self.algo_cfg = algo_cfg
+        self.algo_cfg = type(self).settings(algo_cfg)
         self.budget = int(budget)
         self.seed = int(seed)
         self.rng = np.random.default_rng(seed)
@@ -112,13 +155,29 @@ class SearchAlgorithm(abc.ABC):
     # ------------------------------------------------------------------ config
 
     @classmethod
+    def settings(cls, algo_cfg: Any) -> DictConfig:
+        """The ``algo`` node typed by :attr:`settings_schema` (as it is, if typed already).
+
+        Raises:
+            ConfigError: On an unknown key, a wrong-typed or missing value, naming
+                ``algo.<key>``.
+        """
+        if isinstance(algo_cfg, DictConfig):
+            kind = OmegaConf.get_type(algo_cfg)
+            if isinstance(kind, type) and issubclass(kind, cls.settings_schema):
+                return algo_cfg
+        return typed_settings(cls.settings_schema, algo_cfg, key="algo")
+
+    @classmethod
     @abc.abstractmethod
     def from_config(cls, cfg: Any, domain: Domain) -> SearchAlgorithm:
         """Builds the algorithm from the composed run config (``cfg.algo``, ``budget``, ``seed``)."""
 
     @classmethod
     def check_config(cls, cfg: Any, domain: Domain) -> None:
-        """Checks the settings this algorithm reads, before any work starts.
+        """Checks the values of the settings this algorithm reads, before any work starts
+        (their types are its :attr:`settings_schema`'s; :func:`sasgen.assembly.validate` hands
+        it the config with the ``algo`` node typed).
 
         Raises:
             ConfigError: Naming the key (:func:`sasgen.config.require`).

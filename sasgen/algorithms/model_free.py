@@ -7,23 +7,35 @@ exactly ``budget`` scenarios are evaluated; the skipped rest is told as failed.
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any
 
 import numpy as np
 from ribs.emitters import GaussianEmitter
 from ribs.schedulers import Scheduler
 
-from sasgen.algorithms.base import SearchAlgorithm
+from sasgen.algorithms.base import AlgoSettings, SearchAlgorithm
+from sasgen.config.schemas import Ranker, RestartRule, SelectionRule
 from sasgen.domains.base import Domain
 from sasgen.eval.base import Evaluator
 from sasgen.qd.archives import archive_metrics, make_scheduler_archive
 from sasgen.qd.emitters import UniformRandomEmitter, cma_emitters
 
-__all__ = ["CMAMAE", "MapElites", "ModelFreeSearch", "RandomSearch"]
+__all__ = ["CMAMAE", "EvolutionStrategySettings", "MapElites", "ModelFreeSearch", "RandomSearch"]
 
 #: Settings of the CMA-ES based emitters (CMA-MAE, SAS, DSAS).
 ES_KEYS = ("algo.num_emitters", "algo.batch_size", "algo.ranker", "algo.selection_rule",
            "algo.restart_rule", "domain.x0", "domain.sigma0")
+
+
+@dataclasses.dataclass
+class EvolutionStrategySettings(AlgoSettings):
+    """Settings of the CMA-ES based emitters (CMA-MAE; SAS and DSAS add theirs): every pyribs
+    setting explicit (`docs/algorithms.md` §3, `docs/libraries.md` §3)."""
+
+    ranker: Ranker = Ranker["imp"]
+    selection_rule: SelectionRule = SelectionRule.mu
+    restart_rule: RestartRule = RestartRule.basic
 
 
 class ModelFreeSearch(SearchAlgorithm):
@@ -41,7 +53,7 @@ class ModelFreeSearch(SearchAlgorithm):
             domain.search_archive, solution_dim=domain.solution_dim,
             seed=int(self.rng.integers(2**31)),
         )
-        seeds = self.rng.integers(0, 2**31 - 1, size=self.num_emitters(algo_cfg))
+        seeds = self.rng.integers(0, 2**31 - 1, size=self.num_emitters(self.algo_cfg))
         emitters = self.emitters(self.search_archive, seeds=seeds, me_cfg=me_cfg)
         self.scheduler = Scheduler(self.search_archive, emitters, add_mode="batch")
 
@@ -77,6 +89,8 @@ class RandomSearch(ModelFreeSearch):
     """Random search: uniform samples of the nominal scenario space (`docs/algorithms.md` §3.6)."""
 
     config_keys = ("algo.batch_size",)
+    label = "Random Search"
+    report_rank = 4
 
     def emitters(self, archive, *, seeds: np.ndarray, me_cfg: Any) -> list:
         return [UniformRandomEmitter(archive, sampler=self.domain.sample_uniform,
@@ -93,6 +107,8 @@ class MapElites(ModelFreeSearch):
     (``domain.map_elites``, `docs/algorithms.md` §3.5)."""
 
     config_keys = ("domain.map_elites",)
+    label = "MAP-Elites"
+    report_rank = 3
 
     def emitters(self, archive, *, seeds: np.ndarray, me_cfg: Any) -> list:
         sigma = np.asarray(me_cfg.sigma, dtype=np.float64)
@@ -105,7 +121,10 @@ class CMAMAE(ModelFreeSearch):
     """CMA-MAE: ``algo.num_emitters`` CMA-ES emitters on the soft search archive
     (`docs/algorithms.md` §3.4)."""
 
+    settings_schema = EvolutionStrategySettings
     config_keys = ES_KEYS
+    label = "CMA-MAE"
+    report_rank = 2
 
     @classmethod
     def num_emitters(cls, algo_cfg: Any) -> int:

@@ -59,7 +59,7 @@ def is_surrogate_run(cfg: Any) -> bool:
     from sasgen.algorithms.registry import algorithm_class
     from sasgen.algorithms.surrogate_assisted import SurrogateAssistedSearch
 
-    return issubclass(algorithm_class(cfg.algo.kind), SurrogateAssistedSearch)
+    return issubclass(algorithm_class(cfg.algo), SurrogateAssistedSearch)
 
 
 def inner_iterations_of_run(cfg: Any) -> int:
@@ -68,11 +68,14 @@ def inner_iterations_of_run(cfg: Any) -> int:
     downsample block (fewer picks mean more outer iterations)."""
     if not is_surrogate_run(cfg):
         return 0
+    from sasgen.algorithms.registry import algorithm_settings
+
+    algo = algorithm_settings(cfg.algo)  # the schema's defaults where the config has none
     blocks = 1
     for d in cfg.domain.get("downsample_dims") or [10, 10]:
         blocks *= int(d)
-    left = max(0, int(cfg.budget) - int(cfg.algo.initial_sols))
-    return int(cfg.algo.inner_itrs) * -(-left // max(1, blocks))
+    left = max(0, int(cfg.budget) - int(algo.initial_sols))
+    return int(algo.inner_itrs) * -(-left // max(1, blocks))
 
 
 def surrogate_runs_on_cpu(cfg: Any) -> bool:

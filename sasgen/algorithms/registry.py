@@ -1,66 +1,74 @@
-"""The algorithm registry: a name (``algo.kind``) to the class that runs it.
+"""The algorithm plugins: ``algo._target_`` names the class that runs a config.
 
-The built-in algorithms are registered below as ``module:Class`` paths, imported only when a
-run needs them (the config check stays fast). An algorithm from outside the package is named
-by its dotted class path in its ``conf/algo/<name>.yaml`` (``kind: my_pkg.my_module.MyAlgo``)
-or registered with :func:`register_algorithm` (`docs/extending.md` §5).
+An algorithm is named the way a domain is: by the dotted path of its class (``module.Class``)
+in its ``conf/algo/<name>.yaml``, inside this package or in any importable module, loaded by
+:func:`sasgen.plugins.plugin_class`, the loader the domains share (`docs/extending.md` §5).
+The class declares the schema of its settings (:attr:`SearchAlgorithm.settings_schema`), which
+types the ``algo`` node when the config is validated. Nothing here needs to be told of an
+algorithm; :data:`BUILTIN_ALGORITHMS` lists the package's own, in the order of the reports.
 """
 
 from __future__ import annotations
 
-import importlib
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
-from sasgen.config.validation import ConfigError
+from omegaconf import DictConfig
+
+from sasgen.config.errors import ConfigError
+from sasgen.plugins import plain, plugin_class
 
 if TYPE_CHECKING:
     from sasgen.algorithms.base import SearchAlgorithm
 
-__all__ = ["ALGORITHMS", "algorithm_class", "register_algorithm"]
+__all__ = ["BUILTIN_ALGORITHMS", "algorithm_class", "algorithm_settings",
+           "builtin_algorithm_classes"]
 
-#: Name -> ``module:Class`` of every registered algorithm.
-ALGORITHMS: dict[str, str] = {
-    "random": "sasgen.algorithms.model_free:RandomSearch",
-    "map_elites": "sasgen.algorithms.model_free:MapElites",
-    "cma_mae": "sasgen.algorithms.model_free:CMAMAE",
-    "sas": "sasgen.algorithms.surrogate_assisted:SAS",
-    "dsas": "sasgen.algorithms.surrogate_assisted:DSAS",
-}
-
-
-def register_algorithm(name: str, target: str | type) -> None:
-    """Registers ``target`` (a class or a ``module:Class`` path) as ``algo.kind=<name>``."""
-    if not isinstance(target, str):
-        target = f"{target.__module__}:{target.__qualname__}"
-    ALGORITHMS[name] = target
+#: The built-in algorithms' classes, in the order the reports list them (the paper's).
+BUILTIN_ALGORITHMS = (
+    "sasgen.algorithms.surrogate_assisted.DSAS",
+    "sasgen.algorithms.surrogate_assisted.SAS",
+    "sasgen.algorithms.model_free.CMAMAE",
+    "sasgen.algorithms.model_free.MapElites",
+    "sasgen.algorithms.model_free.RandomSearch",
+)
 
 
-def _import(path: str, key_text: str) -> type:
-    module, _, name = path.replace(":", ".").rpartition(".")
-    try:
-        return getattr(importlib.import_module(module), name)
-    except (ImportError, AttributeError) as exc:
-        raise ConfigError(f"invalid config: algo.kind: cannot import {key_text} ({exc}); is "
-                          "its module installed or on PYTHONPATH?") from exc
+def _target(cfg: Any) -> Any:
+    if isinstance(cfg, str):
+        return cfg
+    values = plain(cfg)
+    if "_target_" not in values and values.get("kind") is not None:
+        raise ConfigError(
+            f"invalid config: algo.kind: an algorithm is named by algo._target_ now, the dotted "
+            f"path of its class (module.Class), as a domain is; got kind={values['kind']!r} "
+            "(docs/extending.md §5)")
+    return values.get("_target_")
 
 
-def algorithm_class(name: str) -> type[SearchAlgorithm]:
-    """The class registered as ``name``, or the class at the dotted path ``name``.
+def algorithm_class(cfg: Any) -> type[SearchAlgorithm]:
+    """The :class:`~sasgen.algorithms.base.SearchAlgorithm` subclass an ``algo`` node names
+    (its ``_target_``), or the one at a dotted path.
 
     Raises:
-        ConfigError: On ``algo.kind`` for an unknown name (listing the choices), an import
-            failure, or a class that is no :class:`~sasgen.algorithms.base.SearchAlgorithm`.
+        ConfigError: On ``algo._target_`` when it is missing, cannot be imported, or does not
+            name a SearchAlgorithm subclass (on ``algo.kind``, the key it replaced).
     """
-    name = str(name)
-    if name in ALGORITHMS:
-        cls = _import(ALGORITHMS[name], f"{ALGORITHMS[name]!r}")
-    elif "." in name:
-        cls = _import(name, repr(name))
-    else:
-        raise ConfigError(f"invalid config: algo.kind: unknown algorithm {name!r}; choices: "
-                          f"{', '.join(sorted(ALGORITHMS))} (or the dotted path of a class)")
     from sasgen.algorithms.base import SearchAlgorithm
 
-    if not (isinstance(cls, type) and issubclass(cls, SearchAlgorithm)):
-        raise ConfigError(f"invalid config: algo.kind: {name!r} is not a SearchAlgorithm")
-    return cls
+    return plugin_class(_target(cfg), key="algo._target_", base=SearchAlgorithm,
+                        what="algorithm")
+
+
+def algorithm_settings(cfg: Any) -> DictConfig:
+    """The ``algo`` node typed by its class's schema (:attr:`SearchAlgorithm.settings_schema`).
+
+    Raises:
+        ConfigError: On a bad ``_target_``, an unknown key, a wrong-typed or missing value,
+            naming ``algo.<key>``.
+    """
+    return algorithm_class(cfg).settings(cfg)
+
+
+def builtin_algorithm_classes() -> list[type[SearchAlgorithm]]:
+    """The classes of :data:`BUILTIN_ALGORITHMS` (importing them: pyribs, torch)."""
+    return [algorithm_class(path) for path in BUILTIN_ALGORITHMS]

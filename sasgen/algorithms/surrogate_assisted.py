@@ -10,6 +10,7 @@ the final archive and the dataset. The run stops at exactly ``budget`` evaluatio
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import math
 import time
@@ -21,9 +22,10 @@ import numpy as np
 from ribs.schedulers import Scheduler
 
 from sasgen.algorithms.base import FAILED_OBJECTIVE, SearchAlgorithm
-from sasgen.algorithms.model_free import ES_KEYS
+from sasgen.algorithms.model_free import ES_KEYS, EvolutionStrategySettings
 from sasgen.algorithms.projection import outer_loop_seconds
 from sasgen.config import choice, require, surrogate_settings
+from sasgen.config.schemas import GradOpt, Pipeline, ZeroParent
 from sasgen.domains.base import Domain, ScenarioResult
 from sasgen.eval.base import Evaluator
 from sasgen.qd.archives import make_scheduler_archive
@@ -33,7 +35,8 @@ from sasgen.qd.fast import single_blas_thread
 from sasgen.qd.patience import BlockPatience
 from sasgen.surrogates.errors import prediction_errors
 
-__all__ = ["DSAS", "SAS", "SurrogateAssistedSearch", "surrogate_errors"]
+__all__ = ["DSAS", "SAS", "SurrogateAssistedSearch", "SurrogateAssistedSettings",
+           "surrogate_errors"]
 
 #: Keys of the surrogate-assisted outer loop.
 SURROGATE_KEYS = ("surrogate", "algo.inner_itrs", "algo.initial_sols", "algo.downsample",
@@ -41,6 +44,37 @@ SURROGATE_KEYS = ("surrogate", "algo.inner_itrs", "algo.initial_sols", "algo.dow
                   "domain.downsample_dims")
 #: Keys of DSAS's gradient arborescence emitters.
 DSAS_KEYS = ("algo.lr", "algo.grad_opt", "algo.normalize_grad", "algo.zero_parent")
+
+
+@dataclasses.dataclass
+class SurrogateAssistedSettings(EvolutionStrategySettings):
+    """Settings of SAS and DSAS (`docs/algorithms.md` §3.2-§3.3, §4): the emitters', the outer
+    loop's and DSAS's gradient arborescence. One schema for both, because the presets
+    (``experiment=fast``, ``cpu_preset``) set DSAS's ``zero_parent`` for either; SAS reads
+    none of the gradient settings, and its params leave them out (:attr:`SAS.config_keys`)."""
+
+    # Gradient arborescence (DSAS)
+    lr: float = 1.0
+    grad_opt: GradOpt = GradOpt.gradient_ascent
+    normalize_grad: bool = True
+    # CMA-MAEGA zero-parent quirk (paper App. A; README, "Deviations").
+    zero_parent: ZeroParent = ZeroParent.keep
+    # Surrogate-assisted outer loop
+    inner_itrs: int = 10_000
+    initial_sols: int = 100
+    downsample: bool = True
+    # Real evaluations per outer iteration: null = the paper's rule (one pick per downsample
+    # block); N = N per retrain (sasgen/qd/downsample.py evaluation_batch; docs/extending.md).
+    evals_per_itr: int | None = None
+    # Inner-loop patience (sasgen/qd/patience.py): stop an inner loop after this many inner
+    # iterations in a row in which no downsample block was newly occupied and no block's best
+    # prediction rose by more than inner_tol * domain.objective_norm; null = always inner_itrs
+    # (the paper). inner_itrs stays the cap.
+    inner_patience: int | None = None
+    inner_tol: float = 0.01
+    # Retrain beside the inner loop on the second core, one outer iteration stale
+    # (sasgen/algorithms/pipeline.py): off (the paper) | process | inline.
+    pipeline: Pipeline = Pipeline.off
 
 log = logging.getLogger("sasgen")
 
@@ -55,10 +89,11 @@ def surrogate_errors(
     of one outer iteration, computed by :func:`~sasgen.surrogates.errors.prediction_errors`.
 
     Args:
-        predicted: Raw model outputs ``(n, 3)`` = [objective/N, m1, m2] for the scenarios.
+        predicted: Raw model outputs ``(n, 1 + M)`` = [objective/N, m1, ..., mM] for the
+            scenarios (the domain's ``M`` final-archive measures).
         results: Their real results (failed ones are ignored).
         domain: For N and the measure names.
-        final_archive: For the grid cells (2-D ``index_of``).
+        final_archive: For the grid cells (``M``-D ``index_of``).
 
     Returns:
         ``surrogate/mae_objective`` (seconds: the prediction times N against the regularized
@@ -97,10 +132,11 @@ class SurrogateAssistedSearch(SearchAlgorithm):
         super().__init__(domain=domain, algo_cfg=algo_cfg, budget=budget, seed=seed)
         from sasgen.surrogates import SurrogateDataset, SurrogateModel
 
-        if int(algo_cfg.initial_sols) >= int(budget):
+        if int(self.algo_cfg.initial_sols) >= int(budget):
             log.warning("algo.initial_sols=%d is not below the budget of %d evaluations: the "
                         "run evaluates %d uniform samples and ends before any surrogate-guided "
-                        "outer iteration", int(algo_cfg.initial_sols), int(budget), int(budget))
+                        "outer iteration", int(self.algo_cfg.initial_sols), int(budget),
+                        int(budget))
 
         self.model = SurrogateModel(
             solution_dim=domain.solution_dim,
@@ -109,10 +145,12 @@ class SurrogateAssistedSearch(SearchAlgorithm):
             cfg=surrogate_cfg,
             device=device,
             seed=seed + 420,
+            num_measures=len(domain.measures),  # outputs: objective + every final measure
         )
         self.dataset = SurrogateDataset(
             solution_dim=domain.solution_dim, occupancy_channels=domain.occupancy_channels,
             reproduce_metadata_bug=bool(self.model.cfg["reproduce_metadata_bug"]),
+            num_measures=len(domain.measures),
         )
         self.surrogate_archive = None
         self.totals = {"zero_parent": 0, "nonfinite_predictions": 0, "train_failures": 0,
@@ -131,6 +169,8 @@ class SurrogateAssistedSearch(SearchAlgorithm):
     #: Whether the inner loop uses surrogate gradients (DSAS, CMA-MAEGA).
     dqd: bool = False
 
+    settings_schema = SurrogateAssistedSettings
+
     @classmethod
     def from_config(cls, cfg: Any, domain: Domain) -> SurrogateAssistedSearch:
         return cls(domain=domain, algo_cfg=cfg.algo, surrogate_cfg=cfg.surrogate,
@@ -138,7 +178,7 @@ class SurrogateAssistedSearch(SearchAlgorithm):
 
     @classmethod
     def check_config(cls, cfg: Any, domain: Domain) -> None:
-        a = cfg.algo
+        a = cls.settings(cfg.algo)
         require(a.inner_itrs > 0, "algo.inner_itrs", f"must be > 0, got {a.inner_itrs}")
         require(a.initial_sols > 0, "algo.initial_sols", f"must be > 0, got {a.initial_sols}")
         per_itr = a.get("evals_per_itr")
@@ -155,6 +195,11 @@ class SurrogateAssistedSearch(SearchAlgorithm):
         require(settings["model"] != "occupancy" or domain.occupancy_channels > 0, "surrogate",
                 f"the domain {domain.name!r} records no occupancy grids, so the occupancy "
                 "surrogate cannot learn it; use surrogate=mlp")
+        # The surrogate predicts the objective and every final measure: both networks take
+        # any number >= 1 (the search archive's other dims come from surrogate_extra_measures).
+        require(len(domain.measures) >= 1, "surrogate",
+                f"the domain {domain.name!r} declares no measures; the surrogate predicts the "
+                "objective and every final-archive measure, at least one")
         if settings["inference"]["dtype"] == "bfloat16":
             from sasgen.surrogates.device import bf16_conv_supported, resolve_device
 
@@ -164,7 +209,20 @@ class SurrogateAssistedSearch(SearchAlgorithm):
                     "(oneDNN needs AMX or AVX512-BF16); use auto or float32")
 
     def load_state_dict(self, state: dict) -> None:
-        """Continues a checkpoint on this run's ``device`` (a GPU checkpoint on a CPU and back)."""
+        """Continues a checkpoint on this run's ``device`` (a GPU checkpoint on a CPU and back).
+
+        Raises:
+            SurrogateError: The checkpoint's surrogate predicts another number of measures
+                than this domain has.
+        """
+        from sasgen.surrogates import SurrogateError
+
+        model = state.get("model")
+        measures = getattr(model, "num_measures", None)
+        if measures is not None and measures != len(self.domain.measures):
+            raise SurrogateError(
+                f"checkpoint surrogate predicts {measures} measure(s), the domain "
+                f"{self.domain.name!r} has {len(self.domain.measures)}")
         device = self.device
         super().load_state_dict(state)
         self.device = device
@@ -431,6 +489,8 @@ class SAS(SurrogateAssistedSearch):
     """SAS: the surrogate with a CMA-MAE inner loop (`docs/algorithms.md` §3.3)."""
 
     config_keys = ES_KEYS + SURROGATE_KEYS
+    label = "SAS"
+    report_rank = 1
     dqd = False
 
 
@@ -439,10 +499,12 @@ class DSAS(SurrogateAssistedSearch):
     (`docs/algorithms.md` §3.2)."""
 
     config_keys = ES_KEYS + SURROGATE_KEYS + DSAS_KEYS
+    label = "DSAS"
+    report_rank = 0
     dqd = True
 
     @classmethod
     def check_config(cls, cfg: Any, domain: Domain) -> None:
         super().check_config(cfg, domain)
-        lr = cfg.algo.lr
+        lr = cls.settings(cfg.algo).lr
         require(math.isfinite(float(lr)) and lr > 0, "algo.lr", f"must be > 0, got {lr}")

@@ -1,12 +1,13 @@
 """Typed configuration schemas (Hydra structured configs) of the framework.
 
-The top level, the algorithm, the surrogate, the evaluator and tracking are typed here (string
-choices are enums): a mistyped key or a wrong-typed value fails when Hydra composes the config.
-A domain's settings are typed by the schema its own class declares
-(:attr:`sasgen.domains.Domain.settings_schema`, a subclass of
-:class:`~sasgen.domains.base.DomainSettings`), applied by
-:func:`sasgen.domains.domain_settings` when the config is validated
-(:mod:`sasgen.config.validation`). YAML files under ``conf/`` hold the values (the paper's
+The top level, the surrogate, the evaluator and tracking are typed here (string choices are
+enums; so are the choices of the built-in algorithms' settings): a mistyped key or a
+wrong-typed value fails when Hydra composes the config. A domain's and an algorithm's settings
+are typed by the schema their own class declares (:attr:`sasgen.domains.Domain.settings_schema`,
+a subclass of :class:`~sasgen.domains.base.DomainSettings`;
+:attr:`sasgen.algorithms.base.SearchAlgorithm.settings_schema`, a subclass of
+:class:`~sasgen.algorithms.base.AlgoSettings`) when the config is validated
+(:func:`sasgen.assembly.validate`). YAML files under ``conf/`` hold the values (the paper's
 settings); every default lives once, either in a schema or in a YAML file.
 """
 
@@ -14,18 +15,18 @@ from __future__ import annotations
 
 import dataclasses
 import enum
-from typing import Any, Dict, List, Optional
+from typing import Any, List, Optional
 
 from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING
 
 __all__ = [
-    "AlgoConfig", "ArchiveConfig", "Choice", "Cluster", "Config", "Device", "EvalConfig", "EvalKind",
+    "ArchiveConfig", "Choice", "Cluster", "Config", "Device", "EvalConfig", "EvalKind",
     "Fusion", "FusionArchitecture", "GradOpt", "InferenceDtype", "Isolation", "JacobianDtype",
-    "MLPArchitecture", "MapElitesConfig", "OccupancyArchitecture", "PredictorArchitecture",
-    "Ranker", "RestartRule", "SelectionRule", "SurrogateArchitecture", "SurrogateConfig",
-    "SurrogateInference", "SurrogateKind", "SurrogateOptimizer", "SurrogateTraining",
-    "TrackingConfig", "ZeroParent", "choice", "register_configs",
+    "MLPArchitecture", "MapElitesConfig", "OccupancyArchitecture", "Pipeline",
+    "PredictorArchitecture", "Ranker", "RestartRule", "SelectionRule", "SurrogateArchitecture",
+    "SurrogateConfig", "SurrogateInference", "SurrogateKind", "SurrogateOptimizer",
+    "SurrogateTraining", "TrackingConfig", "ZeroParent", "choice", "register_configs",
 ]
 
 class Choice(str, enum.Enum):
@@ -126,46 +127,6 @@ class MapElitesConfig:
     x0: Optional[List[float]] = None  # null: the domain's x0
     sigma: Optional[List[float]] = None  # one value (isotropic) or one per dimension
     batch_size: Optional[int] = None  # null: 30
-
-
-@dataclasses.dataclass
-class AlgoConfig:
-    """Search algorithm settings; every pyribs setting is explicit (`docs/algorithms.md` §3, `docs/libraries.md` §3)."""
-
-    name: str = MISSING
-    # A name of the algorithm registry (sasgen/algorithms/registry.py), or the dotted path of
-    # an algorithm class outside the package (docs/extending.md §5).
-    kind: str = MISSING
-    num_emitters: int = 1
-    batch_size: int = 100  # per emitter; MAP-Elites takes the domain's batch size
-    ranker: Ranker = Ranker["imp"]
-    selection_rule: SelectionRule = SelectionRule.mu
-    restart_rule: RestartRule = RestartRule.basic
-    # Gradient arborescence (DSAS)
-    lr: float = 1.0
-    grad_opt: GradOpt = GradOpt.gradient_ascent
-    normalize_grad: bool = True
-    # Surrogate-assisted outer loop (SAS / DSAS)
-    inner_itrs: int = 10_000
-    initial_sols: int = 100
-    downsample: bool = True
-    # Real evaluations per outer iteration: null = the paper's rule (one pick per downsample
-    # block); N = N per retrain (sasgen/qd/downsample.py evaluation_batch; docs/extending.md).
-    evals_per_itr: int | None = None
-    # Inner-loop patience (sasgen/qd/patience.py): stop an inner loop after this many inner
-    # iterations in a row in which no downsample block was newly occupied and no block's best
-    # prediction rose by more than inner_tol * domain.objective_norm; null = always inner_itrs
-    # (the paper). inner_itrs stays the cap.
-    inner_patience: int | None = None
-    inner_tol: float = 0.01
-    # Retrain beside the inner loop on the second core, one outer iteration stale
-    # (sasgen/algorithms/pipeline.py): off (the paper) | process | inline.
-    pipeline: Pipeline = Pipeline.off
-    # CMA-MAEGA zero-parent quirk (paper App. A; README, "Deviations").
-    zero_parent: ZeroParent = ZeroParent.keep
-    # Settings of an algorithm from outside the package (docs/extending.md §5); the built-in
-    # algorithms read none.
-    extra: Dict[str, Any] = dataclasses.field(default_factory=dict)
 
 
 class SurrogateKind(Choice):
@@ -367,7 +328,9 @@ class TrackingConfig:
 class Config:
     """Top-level run configuration."""
 
-    algo: AlgoConfig = dataclasses.field(default_factory=AlgoConfig)
+    # Typed by the algorithm's own schema (``_target_``'s ``settings_schema``) at validation;
+    # open at composition (register_configs), so that ``algo.<key>=`` sets any of its settings.
+    algo: Any = dataclasses.field(default_factory=dict)
     # Typed by the domain's own schema (``_target_``'s ``settings_schema``) at validation.
     domain: Any = MISSING
     surrogate: SurrogateConfig | None = None
@@ -393,8 +356,13 @@ def register_configs() -> None:
     # ${sasgen.pid:} in conf/config.yaml's run / sweep folders: unique per launching process.
     if not OmegaConf.has_resolver("sasgen.pid"):
         OmegaConf.register_new_resolver("sasgen.pid", lambda: os.getpid())
-    # Only the top-level schema is stored: it types algo, surrogate, eval and tracking, and
-    # no schema shows up as a choice of a config group (``algo=algo_schema``).
-    ConfigStore.instance().store(name="config_schema", node=Config)
+    # Only the top-level schema is stored: it types surrogate, eval and tracking, and
+    # no schema shows up as a choice of a config group (``algo=algo_schema``). The algo node
+    # is not in struct mode: an algorithm's settings are its class's (typed at validation, where
+    # a mistyped key fails naming ``algo.<key>``), so that ``algo.inner_itrs=20`` needs no ``+``
+    # where conf/algo/<name>.yaml leaves the setting at its schema's default.
+    node = OmegaConf.structured(Config)
+    OmegaConf.set_struct(node.algo, False)
+    ConfigStore.instance().store(name="config_schema", node=node)
 
 

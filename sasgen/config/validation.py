@@ -1,35 +1,26 @@
-"""Value checks of a composed config, before any work starts (one line naming the key).
+"""Plain value checks of a composed config's sections (one line naming the key).
 
-:func:`validate` checks the framework's keys, types the ``domain`` node with the domain's own
-schema and builds it (the domain's constructor checks its own values with :func:`require`),
-checks the algorithm's settings (:meth:`~sasgen.algorithms.base.SearchAlgorithm.check_config`) and the
-algorithm name against the registry (:mod:`sasgen.algorithms.registry`). The reachability of
-the services a run talks to is checked by :mod:`sasgen.tracking.checks` and
-:mod:`sasgen.eval.checks`.
+Each function checks the values of one section against fixed rules, or against facts it is
+given (:func:`check_search_settings` takes the built domain); none builds, imports or reaches
+anything of sasgen. The coordinator that runs them in order, builds the domain (whose
+constructor checks its own values with :func:`require`), looks up the algorithm and asks the
+services is :func:`sasgen.assembly.validate`.
 """
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 from urllib.parse import urlparse
 
+from sasgen.config.errors import ConfigError, finite, require
 from sasgen.config.schemas import SurrogateConfig, SurrogateKind, choice
 
-__all__ = ["SURROGATE_CONF_DIR", "ConfigError", "check_archive", "check_cluster", "check_search_settings",
-           "check_tracking_uri", "finite", "require", "surrogate_settings", "validate"]
-
-class ConfigError(ValueError):
-    """A config value is out of range; the message names the key and what is allowed."""
-
-
-def require(cond: bool, key: str, msg: str) -> None:
-    """Raises :class:`ConfigError` ``invalid config: <key>: <msg>`` unless ``cond``."""
-    if not cond:
-        raise ConfigError(f"invalid config: {key}: {msg}")
-
+__all__ = ["SURROGATE_CONF_DIR", "ConfigError", "check_algo_settings", "check_archive",
+           "check_cluster", "check_eval_settings", "check_resume", "check_run_settings",
+           "check_search_settings", "check_tracking_settings", "check_tracking_uri", "finite",
+           "require", "surrogate_settings"]
 
 def check_archive(key: str, arch: Any, *, soft: bool) -> None:
     dims, ranges = list(arch.dims), [list(r) for r in arch.ranges]
@@ -118,39 +109,24 @@ def surrogate_settings(cfg: Mapping[str, Any] | None = None) -> dict[str, Any]:
     return out
 
 
-def validate(cfg: Any, *, check_services: bool = False) -> None:
-    """Checks every value before any work starts: bad input fails fast, with the key named.
-
-    Args:
-        cfg: The composed config.
-        check_services: Also check that the tracking server and the Dask scheduler answer,
-            within a few seconds each (:mod:`sasgen.tracking.checks`, :mod:`sasgen.eval.checks`).
-
-    Raises:
-        ConfigError: naming the offending key and the allowed values.
-    """
+def check_run_settings(cfg: Any) -> None:
+    """The top-level run settings: ``budget``, ``seed``, ``threads``."""
     require(int(cfg.budget) > 0, "budget", f"must be > 0, got {cfg.budget}")
     require(int(cfg.seed) >= 0, "seed", f"must be >= 0, got {cfg.seed}")
     threads = cfg.get("threads")
     require(threads is None or int(threads) >= 1, "threads",
             f"must be >= 1 or null (the CPUs the job has), got {threads}")
-    if choice(cfg.device) == "cuda":
-        import torch
 
-        require(torch.cuda.is_available(), "device", "cuda requested but no GPU is available")
-    from sasgen.algorithms.registry import algorithm_class
-    from sasgen.domains import build_domain
 
-    domain = build_domain(cfg.domain)  # types the settings, runs the domain's own checks
-    check_search_settings(domain.settings, domain)
-    algo_cls = algorithm_class(cfg.algo.kind)
-    a = cfg.algo
+def check_algo_settings(a: Any) -> None:
+    """The ``algo`` settings every algorithm has (its own are its class's
+    :meth:`~sasgen.algorithms.base.SearchAlgorithm.check_config`)."""
     require(a.num_emitters > 0, "algo.num_emitters", f"must be > 0, got {a.num_emitters}")
     require(a.batch_size > 0, "algo.batch_size", f"must be > 0, got {a.batch_size}")
-    if cfg.get("surrogate") is not None:
-        surrogate_settings(cfg.surrogate)  # checked even where no algorithm reads it
-    algo_cls.check_config(cfg, domain)
-    e = cfg.eval
+
+
+def check_eval_settings(e: Any) -> None:
+    """The ``eval`` settings (where evaluations run), ``eval.cluster``'s included."""
     require(e.chunk_size > 0, "eval.chunk_size", "must be > 0")
     require(finite(e.timeout_s) and e.timeout_s >= 0, "eval.timeout_s",
             "must be >= 0 (0 disables the limit)")
@@ -161,29 +137,23 @@ def validate(cfg: Any, *, check_services: bool = False) -> None:
     require(bool(e.get("host")), "eval.host", "must name an interface, e.g. 127.0.0.1")
     if e.get("cluster") is not None:
         check_cluster(e)
-    t = cfg.tracking
+
+
+def check_tracking_settings(t: Any) -> None:
+    """The ``tracking`` settings (the store's address, not whether its server answers)."""
     require(bool(str(t.experiment).strip()), "tracking.experiment", "must not be empty")
     require(t.run_name is None or bool(str(t.run_name).strip()), "tracking.run_name",
             "must not be empty (null = <algo>-<domain>-s<seed>)")
     if t.enabled:
         check_tracking_uri(str(t.uri))
-    if cfg.resume:
-        run_dir = Path(str(cfg.resume))
-        require(run_dir.is_dir(), "resume", f"no run directory {run_dir}")
-        require((run_dir / "checkpoint.pkl").is_file(), "resume",
-                f"{run_dir} has no checkpoint.pkl (was it started with checkpoint=false?)")
-    if check_services:
-        from sasgen.eval.checks import check_scheduler
-        from sasgen.tracking.checks import check_tracking_server
 
-        if t.enabled:
-            check_tracking_server(str(t.uri))
-        check_scheduler(e)
-        if e.get("cluster") is not None:
-            import shutil
 
-            require(shutil.which("sbatch") is not None, "eval.cluster",
-                    "slurm submits the workers with sbatch, which is not on PATH here")
+def check_resume(resume: Any) -> None:
+    """``resume=DIR``: a run folder with a checkpoint."""
+    run_dir = Path(str(resume))
+    require(run_dir.is_dir(), "resume", f"no run directory {run_dir}")
+    require((run_dir / "checkpoint.pkl").is_file(), "resume",
+            f"{run_dir} has no checkpoint.pkl (was it started with checkpoint=false?)")
 
 
 def check_cluster(e: Any) -> None:
@@ -249,14 +219,6 @@ def check_search_settings(d: Any, domain: Any) -> None:
 
 
 _TRACKING_SCHEMES = ("sqlite", "http", "https", "postgresql", "mysql", "mssql", "databricks")
-
-
-def finite(x: Any) -> bool:
-    """Whether ``x`` is a finite number."""
-    try:
-        return math.isfinite(float(x))
-    except (TypeError, ValueError):
-        return False
 
 
 def check_tracking_uri(uri: str) -> None:

@@ -32,8 +32,8 @@ from typing import Any, ClassVar, List, Optional
 import numpy as np
 from omegaconf import MISSING
 
+from sasgen.config.errors import require
 from sasgen.config.schemas import ArchiveConfig, MapElitesConfig
-from sasgen.config.validation import require
 
 __all__ = ["ArchiveSpec", "Domain", "DomainSettings", "EpisodeOutcome", "Measure", "Objective",
            "Parameter", "ScenarioError", "ScenarioResult"]

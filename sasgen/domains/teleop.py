@@ -93,7 +93,7 @@ THETA = tuple(
 )
 MEASURES = (Measure("goal_distance", "m", "goal distance"),
             Measure("variation", "m", "user waypoint disturbance"))
-#: The animation's viewing direction onto the side table (``viz.animation.Camera`` fields).
+#: The animation's viewing direction onto the side table (``tabletop.animation.Camera`` fields).
 VIEW = {"target": (0.52, 0.12, 0.9), "distance": 1.0, "yaw": 125.0, "pitch": -45.0}
 #: The replay figures' goal labels: goal 0 is the user's.
 GOAL_LABELS = ("G1 (user goal)", "G2 (distractor)")
@@ -369,8 +369,8 @@ class TeleopDomain(Domain):
     def draw_topdown(self, trajectories: Mapping[str, np.ndarray], path: Path, *, title: str,
                      outcome: str) -> Path:
         """The side table from above: placement region 0, goals, waypoints and EE path."""
-        from sasgen.viz.layout import PLACEMENT_REGIONS
-        from sasgen.viz.topdown import plot_topdown
+        from sasgen.domains.tabletop.layout import PLACEMENT_REGIONS
+        from sasgen.domains.tabletop.topdown import plot_topdown
 
         return plot_topdown(trajectories, path, regions=PLACEMENT_REGIONS[:1], title=title,
                             goal_labels=_goal_labels(trajectories), outcome=outcome)
@@ -379,7 +379,7 @@ class TeleopDomain(Domain):
                 fps: int, width: int, height: int, trail: int,
                 title: str) -> tuple[Path, bool | None]:
         """The MICO arm over the side table in PyBullet's TinyRenderer."""
-        from sasgen.viz.animation import Camera, render_gif
+        from sasgen.domains.tabletop.animation import Camera, render_gif
 
         return render_gif(trajectories, path, view=Camera(**VIEW), frames=frames, fps=fps, width=width,
                           height=height, trail=trail, title=title,

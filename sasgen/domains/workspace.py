@@ -5,7 +5,8 @@ region 0 (its θ clip box, `docs/domains.md` §3.1); the collaboration places it
 either region (§4.1), repaired into them by the MIQP (§4.2), and its surrogate regulariser uses
 the distance to the nominal rectangles (§5). The generic geometry (:class:`Rect`,
 :class:`RegionSet`) and the solver live in :mod:`sasgen.repair`, which knows no domain; the
-purely visual geometry of the replays (tables, plates) lives in :mod:`sasgen.viz.layout`.
+purely visual geometry of the replays (tables, plates) lives in
+:mod:`sasgen.domains.tabletop.layout`.
 """
 
 from __future__ import annotations

@@ -24,7 +24,8 @@ def _cluster_settings(eval_cfg: Any) -> dict[str, Any]:
     return {"cluster": str(cluster), **{k: eval_cfg[k] for k in keys}}
 
 
-def build_evaluator(eval_cfg: Any, domain_cfg: Any, *, threads: int = 1) -> Evaluator:
+def build_evaluator(eval_cfg: Any, domain_cfg: Any, *, threads: int = 1,
+                    domain: Any = None) -> Evaluator:
     """Builds the evaluator named by ``eval_cfg.kind`` (``local`` or ``dask``).
 
     Args:
@@ -32,6 +33,8 @@ def build_evaluator(eval_cfg: Any, domain_cfg: Any, *, threads: int = 1) -> Eval
         domain_cfg: The domain config.
         threads: The job's thread share: ``eval=local`` runs that many child processes
             unless ``eval.n_workers`` says otherwise.
+        domain: The domain this process built from ``domain_cfg`` (the run's), which
+            ``eval.isolation=none`` evaluates with; other processes build their own.
     """
     kind = str(eval_cfg.kind)  # an EvalKind, checked when the config is composed
     if kind == "local":
@@ -43,6 +46,7 @@ def build_evaluator(eval_cfg: Any, domain_cfg: Any, *, threads: int = 1) -> Eval
             isolation=eval_cfg.isolation,
             chunk_size=int(eval_cfg.chunk_size),
             workers=int(n) if n is not None else max(1, int(threads)),
+            domain=domain,
         )
     if kind == "dask":
         from sasgen.eval.dask import DaskEvaluator

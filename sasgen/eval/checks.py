@@ -6,9 +6,8 @@ import json
 from pathlib import Path
 from typing import Any
 
-from sasgen.config.net import SERVICE_TIMEOUT_S, host_port, reachable
-from sasgen.config.schemas import choice
-from sasgen.config.validation import require
+from sasgen.config import choice, require
+from sasgen.net import SERVICE_TIMEOUT_S, host_port, reachable
 
 __all__ = ["check_scheduler"]
 

@@ -31,9 +31,9 @@ import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
 from sasgen.config import EvalConfig, Isolation
-from sasgen.domains.base import ScenarioResult
+from sasgen.domains.base import Domain, ScenarioResult
 from sasgen.eval.base import Evaluator
-from sasgen.eval.worker import evaluate_chunk
+from sasgen.eval.worker import adopt_domain, evaluate_chunk
 
 __all__ = ["Isolation", "SerialEvaluator", "domain_cfg_dict"]
 
@@ -81,6 +81,8 @@ class SerialEvaluator(Evaluator):
             the unfinished chunks one by one).
         workers: Child processes evaluating chunks side by side (``isolation="process"``);
             a run passes its job's thread share (``eval.n_workers`` overrides it).
+        domain: The domain already built from ``domain_cfg`` in this process (the run's):
+            ``isolation="none"`` evaluates with it instead of building another.
     """
 
     def __init__(
@@ -93,6 +95,7 @@ class SerialEvaluator(Evaluator):
         initializer: Callable[[], None] | None = None,
         chunk_size: int = EvalConfig.chunk_size,
         workers: int = 1,
+        domain: Domain | None = None,
     ) -> None:
         if int(chunk_size) < 1:
             raise ValueError(f"chunk_size must be >= 1, got {chunk_size}")
@@ -114,6 +117,8 @@ class SerialEvaluator(Evaluator):
         if initializer is not None and self._isolation is not Isolation.process:
             raise ValueError("initializer= needs isolation='process'")
         self._initializer = initializer
+        if domain is not None and self._isolation is Isolation.none:
+            adopt_domain(self._domain_cfg, domain)  # the run's own: no second build
         self._pool: ProcessPoolExecutor | None = None
         #: Evaluation processes that died during a scenario (each one's scenario failed).
         self.crashes = 0

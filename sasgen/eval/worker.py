@@ -19,9 +19,11 @@ import numpy as np
 from sasgen.domains.base import Domain, ScenarioResult
 from sasgen.quiet import preserve_logging
 
-__all__ = ["get_domain", "evaluate_chunk", "ScenarioTimeout"]
+__all__ = ["adopt_domain", "get_domain", "evaluate_chunk", "ScenarioTimeout"]
 
 _DOMAINS: dict[str, Domain] = {}
+#: Domains the run built in this process (:func:`adopt_domain`), not warmed up yet.
+_ADOPTED: dict[str, Domain] = {}
 
 
 class ScenarioTimeout(BaseException):
@@ -46,17 +48,29 @@ def get_domain(domain_cfg: dict) -> Domain:
     key = _key(domain_cfg)
     domain = _DOMAINS.get(key)
     if domain is None:
-        from sasgen.domains import build_domain
+        domain = _ADOPTED.get(key)
+        if domain is None:
+            from sasgen.domains import build_domain
 
-        os.environ.setdefault("OMP_NUM_THREADS", "1")
-        domain = build_domain(domain_cfg)
+            os.environ.setdefault("OMP_NUM_THREADS", "1")
+            domain = build_domain(domain_cfg)
         try:
             with preserve_logging(f"{domain.name}: warm_up()"):
                 domain.warm_up()
         except Exception as exc:
             raise RuntimeError(f"{domain.name}: warm_up() failed: {exc!r}") from exc
+        _ADOPTED.pop(key, None)
         _DOMAINS[key] = domain
     return domain
+
+
+def adopt_domain(domain_cfg: dict, domain: Domain) -> None:
+    """Makes ``domain``, built by the run from ``domain_cfg`` (a plain dict), the domain that
+    evaluations in this process use (``eval.isolation=none``): the process builds no second
+    one. Its warm-up still runs before the first scenario (:func:`get_domain`)."""
+    key = _key(domain_cfg)
+    if key not in _DOMAINS:
+        _ADOPTED[key] = domain
 
 
 def _alarm(signum: int, frame: Any) -> None:  # pragma: no cover - signal handler

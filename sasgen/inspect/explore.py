@@ -375,7 +375,7 @@ def explore(cfg: DictConfig, *, client=None) -> ExploreOutcome:
     start = time.perf_counter()
     _validate(cfg)
     uri = str(cfg.tracking_uri)
-    client = client or client_for(uri)
+    client = client or client_for(uri, must_exist=True)
     run_id = str(cfg.run_id)
     run = _run_facts(client, run_id, uri)
     with tempfile.TemporaryDirectory(prefix="sasgen-explore-") as tmp:

@@ -252,7 +252,7 @@ def replay(cfg: DictConfig, *, client=None) -> ReplayOutcome:
     """
     from sasgen.domains import build_domain
 
-    client = client or client_for(str(cfg.tracking_uri))
+    client = client or client_for(str(cfg.tracking_uri), must_exist=True)
     run_id = str(cfg.run_id)
     with tempfile.TemporaryDirectory(prefix="sasgen-replay-") as tmp:
         run_cfg = OmegaConf.load(download_artifact(client, run_id, "config/config.yaml", tmp))

@@ -240,7 +240,7 @@ def build_report(cfg: DictConfig, *, client=None) -> ReportOutcome:
         if cfg[key] not in allowed:
             raise ValueError(f"{key} must be one of {list(allowed)}, got {cfg[key]!r}")
     specs = [parse_target(t) for t in cfg.get("target", [])]
-    client = client or client_for(str(cfg.tracking_uri))
+    client = client or client_for(str(cfg.tracking_uri), must_exist=True)
     experiments = experiments_of(cfg)
     if not experiments:
         raise LookupError("experiment= names no MLflow experiment")

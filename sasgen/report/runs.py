@@ -22,10 +22,12 @@ import yaml
 __all__ = [
     "ALGO_LABELS",
     "ALGO_ORDER",
+    "ALGO_RANKS",
     "DOMAIN_LABELS",
     "REPORT_TAG",
     "Group",
     "RunRecord",
+    "algo_order",
     "client_for",
     "download_artifact",
     "fetch_runs",
@@ -37,25 +39,37 @@ __all__ = [
 #: Tag that marks the runs written by the report commands (never read back as job runs).
 REPORT_TAG = "sasgen.report"
 
+#: The built-in algorithms in the paper's order, and their labels: the classes' own
+#: ``report_rank`` and ``label`` (sasgen/algorithms/; tests/test_algorithm_plugins.py checks
+#: that they agree), kept here so that a report needs no algorithm code.
 ALGO_ORDER = ("dsas", "sas", "cma_mae", "map_elites", "random")
 ALGO_LABELS = {"dsas": "DSAS", "sas": "SAS", "cma_mae": "CMA-MAE", "map_elites": "MAP-Elites",
                "random": "Random Search"}
+#: Ranks of the algorithms from outside the package in the runs read so far: each run's
+#: ``facts.algo_rank`` param (its class's ``report_rank``); their labels, its
+#: ``facts.algo_label`` (the class's ``label``), join :data:`ALGO_LABELS`. Ranked ones follow
+#: the built-ins by rank, the others alphabetically.
+ALGO_RANKS: dict[str, float] = {}
 #: Titles of the domains of the runs read so far: each run's ``domain.label`` param (a domain's
 #: title is the domain's own fact; reports show the name where a run logged none).
 DOMAIN_LABELS: dict[str, str] = {}
 
 
-def client_for(uri: str):
+def client_for(uri: str, *, must_exist: bool = False):
     """An ``MlflowClient`` for ``uri`` (sqlite stores get SQLAlchemy's NullPool).
 
+    Args:
+        uri: The tracking URI.
+        must_exist: Refuse a sqlite store whose file does not exist (the reading commands:
+            report, explorer, replay, surrogate table), instead of creating an empty one and
+            then saying that the experiment or run does not exist.
+
     Raises:
-        LookupError: ``uri`` is a sqlite store whose file does not exist: the reading commands
-            (report, explorer, replay) would otherwise create an empty store and then say that
-            the experiment or run does not exist.
+        LookupError: ``must_exist`` and no such sqlite file.
     """
     import warnings
 
-    if uri.startswith("sqlite:///") and uri != "sqlite:///:memory:":
+    if must_exist and uri.startswith("sqlite:///") and uri != "sqlite:///:memory:":
         path = Path(uri[len("sqlite:///"):])
         if not path.is_file():
             raise LookupError(
@@ -251,6 +265,7 @@ def fetch_runs(
         seed = tags.get("seed", r.data.params.get("seed", "0"))
         if r.data.params.get("domain.label"):
             DOMAIN_LABELS[domain] = r.data.params["domain.label"]
+        _note_algorithm(algo, r.data.params)
         out.append(RunRecord(
             run_id=r.info.run_id, experiment_id=r.info.experiment_id,
             name=r.info.run_name or "", algo=algo, domain=domain, seed=int(seed),
@@ -258,6 +273,25 @@ def fetch_runs(
             label=_label(algo, r.data.params, group_by),
         ))
     return out
+
+
+def _note_algorithm(algo: str, params: dict[str, str]) -> None:
+    """Records the label and the rank an algorithm from outside the package logged."""
+    if algo in ALGO_ORDER:
+        return
+    if params.get("facts.algo_label"):
+        ALGO_LABELS[algo] = params["facts.algo_label"]
+    rank = _parse_param(params["facts.algo_rank"]) if "facts.algo_rank" in params else None
+    if isinstance(rank, (int, float)) and math.isfinite(rank):
+        ALGO_RANKS[algo] = float(rank)
+
+
+def algo_order() -> tuple[str, ...]:
+    """The preferred order of the algorithms: the built-ins (:data:`ALGO_ORDER`), then those
+    from outside with a rank (:data:`ALGO_RANKS`), by rank; the rest follow alphabetically."""
+    ranked = sorted((a for a in ALGO_RANKS if a not in ALGO_ORDER),
+                    key=lambda a: (ALGO_RANKS[a], a))
+    return (*ALGO_ORDER, *ranked)
 
 
 def _order(values: Iterable[str], preferred: Sequence[str], explicit: Sequence[str]) -> list[str]:
@@ -332,7 +366,7 @@ def group_runs(
         runs: Job runs.
         domains: Explicit domain order and filter (default: all).
         domain_order: Preferred order of the domains present (then alphabetical).
-        algos: Explicit algorithm order (default: :data:`ALGO_ORDER`, then alphabetical).
+        algos: Explicit algorithm order (default: :func:`algo_order`, then alphabetical).
         split_budgets: False: pool the budgets of a (domain, label) into one group (see
             :func:`mixed_budget_warnings` for the warning that must go with it).
     """
@@ -340,7 +374,7 @@ def group_runs(
     groups: list[Group] = []
     for domain in _order((r.domain for r in runs), domain_order, domains):
         in_domain = [r for r in runs if r.domain == domain]
-        for algo in _order((r.algo for r in in_domain), ALGO_ORDER, algos):
+        for algo in _order((r.algo for r in in_domain), algo_order(), algos):
             labels = sorted({r.label for r in in_domain if r.algo == algo})
             for label in labels:
                 members = [r for r in in_domain if r.label == label]

@@ -33,7 +33,7 @@ __all__ = [
 ]
 
 class Predictor(Protocol):
-    """Anything with ``predict(inputs (n, d)) -> (n, 3)`` = ``[objective / N, m1, m2]``."""
+    """Anything with ``predict(inputs (n, d)) -> (n, 1 + M)`` = ``[objective / N, m1, ..., mM]``."""
 
     def predict(self, inputs: np.ndarray) -> Any: ...
 
@@ -51,6 +51,7 @@ def load_surrogate(path: str | os.PathLike, device: str = "cpu") -> Predictor:
     a file downloaded from another run can hold tensors and plain values, never code.
     """
     from sasgen.surrogates import SurrogateModel
+    from sasgen.surrogates.model import state_measures
 
     state = load_model_file(path)
     model = SurrogateModel(
@@ -60,6 +61,7 @@ def load_surrogate(path: str | os.PathLike, device: str = "cpu") -> Predictor:
         cfg=state.get("config"),
         device=device,
         seed=int(state.get("seed", 0)),
+        num_measures=state_measures(state),
     )
     model.load_state_dict(state)
     return model
@@ -81,9 +83,12 @@ def load_dataset(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray]:
 
 
 def predict_batched(model: Predictor, inputs: np.ndarray, batch_size: int = 1000) -> np.ndarray:
-    """``model.predict`` in batches (DSAGE's ``prediction_plots.py`` used 1000), ``(n, 3)``."""
+    """``model.predict`` in batches (DSAGE's ``prediction_plots.py`` used 1000), ``(n, 1 + M)``
+    (an empty input gives ``(0, 1 + M)`` when the model says its M, else ``(0, 3)``)."""
     out = []
     for i in range(0, len(inputs), max(int(batch_size), 1)):
         pred = model.predict(np.array(inputs[i : i + batch_size], copy=True))
         out.append(np.asarray(pred, dtype=np.float64).reshape(len(inputs[i : i + batch_size]), -1))
-    return np.concatenate(out) if out else np.empty((0, 3))
+    if out:
+        return np.concatenate(out)
+    return np.empty((0, 1 + int(getattr(model, "num_measures", 2))))

@@ -122,7 +122,7 @@ def cross_evaluate(
                 pred = predict_batched(models[b.run_id], inputs, batch_size)
                 err = prediction_errors(pred, targets[:, : pred.shape[1]],
                                         objective_norm=info.objective_norm, archive=archive,
-                                        measure_names=info.measure_names[:2])
+                                        measure_names=info.measure_names)
                 rows.append({"domain": group.domain, "algo": group.algo, "label": group.label,
                              "test_run": a.run_id, "test_seed": a.seed, "model_run": b.run_id,
                              "model_seed": b.seed, **err})
@@ -170,7 +170,7 @@ def build_surrogate_table(
     Raises:
         LookupError: When no group has two runs with surrogate artifacts.
     """
-    client = client or client_for(str(cfg.tracking_uri))
+    client = client or client_for(str(cfg.tracking_uri), must_exist=True)
     experiments = experiments_of(cfg)
     title = ", ".join(experiments)
     runs = fetch_runs(client, experiments, domains=list(cfg.domains), algos=list(cfg.algos),

@@ -23,14 +23,14 @@ def prediction_errors(
     archive: Any,
     measure_names: Sequence[str],
 ) -> dict[str, float]:
-    """Errors of predictions against targets, both ``[objective / N, m1, m2]`` rows.
+    """Errors of predictions against targets, both ``[objective / N, m1, ..., mM]`` rows.
 
     Args:
-        predicted: ``(n, 3)`` model outputs.
-        targets: ``(n, 3)`` true values.
+        predicted: ``(n, 1 + M)`` model outputs.
+        targets: ``(n, 1 + M)`` true values.
         objective_norm: N (objective MAE is reported as ``N · mean|Δ|``).
-        archive: The final archive (pyribs ``GridArchive``) whose cells are compared.
-        measure_names: Names of the two measures (keys ``mae_<name>``).
+        archive: The final archive (pyribs ``GridArchive``, ``M`` dims) whose cells are compared.
+        measure_names: Names of the ``M`` measures (keys ``mae_<name>``).
 
     Returns:
         ``mae_objective``, ``mae_<measure>`` per measure, ``cell_hit``, ``cell_manhattan``,
@@ -40,6 +40,9 @@ def prediction_errors(
     true = np.asarray(targets, dtype=np.float64)
     if pred.shape != true.shape:
         raise ValueError(f"predictions {pred.shape} and targets {true.shape} differ in shape")
+    if pred.ndim != 2 or pred.shape[1] < 1 + len(measure_names):
+        raise ValueError(f"predictions {pred.shape} need 1 + {len(measure_names)} columns "
+                         f"(objective + measures {list(measure_names)})")
     out = {"n": float(len(true)),
            "mae_objective": float(np.mean(np.abs(pred[:, 0] - true[:, 0])) * objective_norm)}
     for j, name in enumerate(measure_names):

@@ -380,7 +380,7 @@ class FastSurrogateNet(nn.Module):
         return F.pixel_shuffle(g.to(self.dtype).contiguous(), 2).contiguous()
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        """Predicts ``(B, 3)`` = ``[objective / N, m1, m2]`` for θ ``(B, d)`` (``self.dtype``)."""
+        """Predicts ``(B, 1 + M)`` = ``[objective / N, m1, ..., mM]`` for θ ``(B, d)`` (``self.dtype``)."""
         x = x.to(self.dtype)
         h = x
         for w, b in self._layers("sol"):

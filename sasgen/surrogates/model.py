@@ -8,7 +8,8 @@ generator that shuffles the training batches, and a BatchNorm-folded inference c
 Training (`docs/surrogate.md` §3, App. B): the occupancy net for ``occ_epochs`` epochs with
 ``KLDivLoss(reduction="batchmean")`` against each scenario's true grids; then, with the occupancy
 net frozen (eval mode, no gradients), the downstream net for ``pred_epochs`` epochs with
-``MSELoss`` on ``[objective / N, m1, m2]``, fed with the occupancy net's PREDICTED log-probabilities.
+``MSELoss`` on ``[objective / N, m1, ..., mM]`` (the objective and the domain's ``M`` final-archive
+measures; ``M = 2`` in the paper), fed with the occupancy net's PREDICTED log-probabilities.
 """
 
 from __future__ import annotations
@@ -37,11 +38,18 @@ from sasgen.surrogates.device import (
 )
 from sasgen.surrogates.fast_infer import FastSurrogateNet
 from sasgen.surrogates.fast_train import occupancy_forward, predict_forward
-from sasgen.surrogates.networks import NUM_OUTPUTS, MLPNet, OccupancyNet, PredictNet
+from sasgen.surrogates.networks import (
+    PAPER_MEASURES,
+    MLPNet,
+    OccupancyNet,
+    PredictNet,
+    outputs_for,
+)
 
 __all__ = [
     "SurrogateError",
     "SurrogateModel",
+    "state_measures",
     "bf16_conv_supported",
     "resolve_device",
 ]
@@ -91,6 +99,9 @@ class SurrogateModel:
         device: ``"auto"`` | ``"cpu"`` | ``"cuda"``.
         seed: Seeds the weight initialization (without touching the global torch RNG) and the
             batch-shuffling generator (the reference uses ``seed + 420``, `docs/surrogate.md` §3).
+        num_measures: Final-archive measures ``M`` of the domain (``len(domain.measures)``):
+            the downstream net predicts ``1 + M`` outputs ``[objective / N, m1, ..., mM]``.
+            Default: the paper's 2 (teleoperation and collaboration).
     """
 
     def __init__(
@@ -102,11 +113,14 @@ class SurrogateModel:
         cfg: Mapping[str, Any] | None = None,
         device: str | torch.device = "auto",
         seed: int = 0,
+        num_measures: int = PAPER_MEASURES,
     ):
         self.cfg = surrogate_settings(cfg)
         self.kind = self.cfg["model"]
         self.solution_dim = int(solution_dim)
         self.occupancy_channels = int(occupancy_channels)
+        self.num_outputs = outputs_for(num_measures)  # raises below one measure
+        self.num_measures = int(num_measures)
         if self.kind == "occupancy" and self.occupancy_channels < 1:
             raise ValueError("the occupancy surrogate needs occupancy_channels >= 1")
         self.objective_norm = float(objective_norm)
@@ -153,10 +167,13 @@ class SurrogateModel:
                     arch["predictor"],
                     solution_dim=self.solution_dim,
                     channels=self.occupancy_channels,
+                    num_outputs=self.num_outputs,
                 )
             else:
                 self.occ_net = None
-                self.pred_net = MLPNet.from_config(arch["mlp"], solution_dim=self.solution_dim)
+                self.pred_net = MLPNet.from_config(
+                    arch["mlp"], solution_dim=self.solution_dim, num_outputs=self.num_outputs
+                )
         if self.occ_net is not None:
             self.occ_net.to(self.device)
         self.pred_net.to(self.device)
@@ -241,7 +258,7 @@ class SurrogateModel:
     # -------------------------------------------------------------------------------- inference
 
     def forward_tensor(self, x: torch.Tensor, *, differentiable: bool = False) -> torch.Tensor:
-        """Predicts ``(B, 3)`` for model inputs ``x`` (a tensor on :attr:`device`).
+        """Predicts ``(B, 1 + M)`` for model inputs ``x`` (a tensor on :attr:`device`).
 
         Args:
             x: ``(B, solution_dim)`` model inputs (after ``domain.surrogate_input``).
@@ -281,11 +298,12 @@ class SurrogateModel:
                 xt = xt.to(self.device, non_blocking=True)
                 outs.append(fn(xt).cpu().double().numpy())
         if not outs:
-            return np.zeros((0, NUM_OUTPUTS))
+            return np.zeros((0, self.num_outputs))
         return np.concatenate(outs, axis=0)
 
     def predict(self, solutions: np.ndarray) -> np.ndarray:
-        """``[objective / N, m1, m2]`` ``(B, 3)`` float64 for model inputs ``(B, d)`` (eval mode).
+        """``[objective / N, m1, ..., mM]`` ``(B, 1 + M)`` float64 for model inputs ``(B, d)``
+        (eval mode).
 
         Rows are independent. Non-finite outputs are returned as they are (see
         :class:`~sasgen.surrogates.scoring.SurrogateScorer` for the masking).
@@ -363,6 +381,11 @@ class SurrogateModel:
             raise ValueError("dataset solution_dim does not match the model")
         if self.kind == "occupancy" and dataset.occupancy_channels != self.occupancy_channels:
             raise ValueError("dataset occupancy_channels does not match the model")
+        if dataset.num_measures != self.num_measures:
+            raise ValueError(
+                f"the dataset has {dataset.num_measures} measures, the model predicts "
+                f"{self.num_measures}"
+            )
         t0 = time.perf_counter()
         self._set_precision()
         if not self.cfg["training"]["warm_start"] and self.rounds > 0:
@@ -596,6 +619,7 @@ class SurrogateModel:
             "kind": self.kind,
             "solution_dim": self.solution_dim,
             "occupancy_channels": self.occupancy_channels,
+            "num_measures": self.num_measures,
             "objective_norm": self.objective_norm,
             "seed": self.seed,
             "rounds": self.rounds,
@@ -615,12 +639,25 @@ class SurrogateModel:
         return state
 
     def load_state_dict(self, state: Mapping[str, Any]) -> None:
-        """Restores :meth:`state_dict` output (same architecture required)."""
+        """Restores :meth:`state_dict` output (same architecture required).
+
+        Raises:
+            SurrogateError: The state's layout (kind, solution_dim, occupancy_channels,
+                num_measures) differs from the model's, e.g. a model of a domain with another
+                number of measures. A state without ``num_measures`` (written before it was
+                recorded) has its head's width minus one.
+        """
         for key in ("kind", "solution_dim", "occupancy_channels"):
             if key in state and state[key] != getattr(self, key):
                 raise SurrogateError(
                     f"checkpoint {key}={state[key]!r} does not match the model ({getattr(self, key)!r})"
                 )
+        measures = state_measures(state)
+        if measures != self.num_measures:
+            raise SurrogateError(
+                f"checkpoint predicts {measures} measure(s), this model {self.num_measures} "
+                "(the domain's final-archive measures): a surrogate of another domain"
+            )
         self.pred_net.load_state_dict(state["pred_net"])
         self.pred_opt.load_state_dict(state["pred_opt"])
         if self.occ_net is not None:
@@ -671,7 +708,7 @@ class SurrogateModel:
         # the resumed run then moves the model to its own device (:meth:`to`).
         init = {"solution_dim": self.solution_dim, "occupancy_channels": self.occupancy_channels,
                 "objective_norm": self.objective_norm, "cfg": copy.deepcopy(self.cfg),
-                "seed": self.seed}
+                "seed": self.seed, "num_measures": self.num_measures}
         return {"init": init, "device": str(self.device),
                 "state": _to_cpu(self.state_dict(include_config=False))}
 
@@ -732,6 +769,17 @@ class _EarlyStop:
         if self.best_state is not None and not self.last_is_best:
             self.net.load_state_dict(self.best_state)
         return self.best
+
+
+def state_measures(state: Mapping[str, Any]) -> int:
+    """Measures ``M`` of a :meth:`SurrogateModel.state_dict` (a ``model.pt`` file's contents).
+
+    Recorded as ``num_measures``; in a state written before that, the head's width minus one.
+    """
+    if "num_measures" in state:
+        return int(state["num_measures"])
+    head = state.get("pred_net", {}).get("head.weight")
+    return int(head.shape[0]) - 1 if head is not None else PAPER_MEASURES
 
 
 def _to_cpu(value: Any) -> Any:

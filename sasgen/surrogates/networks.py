@@ -5,9 +5,11 @@ The paper's surrogate (App. B, Fig. 6) predicts in two stages (`docs/surrogate.m
 1. :class:`OccupancyNet` treats the solution θ as a ``1 x 1`` image with ``C_in = solution_dim``
    channels and expands it with transposed convolutions into ``C`` occupancy grids of
    ``32 x 32`` cells, returned as per-channel log-probabilities (log_softmax over 1024 cells).
-2. :class:`PredictNet` maps θ and the predicted log-occupancy to ``[objective / N, m1, m2]``,
-   with a convolutional branch over the grids and a fully connected branch over θ, fused either
-   *late* (collaboration ``PredictNet``) or *early* (teleoperation ``SAPredictNet``).
+2. :class:`PredictNet` maps θ and the predicted log-occupancy to ``[objective / N, m1, ..., mM]``
+   (the objective and every final-archive measure of the domain: ``1 + M`` outputs, 3 for the
+   paper's domains), with a convolutional branch over the grids and a fully connected branch
+   over θ, fused either *late* (collaboration ``PredictNet``) or *early* (teleoperation
+   ``SAPredictNet``).
 
 :class:`MLPNet` is the no-occupancy ablation (θ -> objective and measures only). The inference
 compiler of these nets (BatchNorm folding, sub-pixel convolutions) is
@@ -29,6 +31,8 @@ from torch.nn import functional as F
 __all__ = [
     "GRID_SIZE",
     "NUM_OUTPUTS",
+    "PAPER_MEASURES",
+    "outputs_for",
     "OccupancyNet",
     "PredictNet",
     "MLPNet",
@@ -38,8 +42,27 @@ __all__ = [
 GRID_SIZE = 32
 """Side length of the occupancy grids (`docs/surrogate.md` §4)."""
 
-NUM_OUTPUTS = 3
-"""Downstream outputs: ``[objective / N, m1, m2]`` (`docs/surrogate.md` §2.2)."""
+PAPER_MEASURES = 2
+"""Final-archive measures of the paper's two domains."""
+
+NUM_OUTPUTS = 1 + PAPER_MEASURES
+"""Downstream outputs of the paper's domains: ``[objective / N, m1, m2]`` (`docs/surrogate.md`
+§2.2); the default of the nets' ``num_outputs``. A domain with ``M`` measures gets
+``outputs_for(M)`` = ``1 + M``."""
+
+
+def outputs_for(num_measures: int) -> int:
+    """Outputs of the downstream net for ``num_measures`` final-archive measures: ``1 + M``
+    (the normalized objective, then the measures in the domain's order).
+
+    Raises:
+        ValueError: ``num_measures`` below 1 (a domain's final archive has at least one).
+    """
+    m = int(num_measures)
+    if m < 1:
+        raise ValueError(f"the surrogate needs at least one measure, got {num_measures!r}")
+    return 1 + m
+
 
 def resolve_fusion(fusion: str, occupancy_channels: int) -> str:
     """Resolves the fusion style of :class:`PredictNet`.
@@ -125,7 +148,7 @@ class OccupancyNet(nn.Module):
 
 
 class PredictNet(nn.Module):
-    """Downstream predictor of ``[objective / N, m1, m2]`` (`docs/surrogate.md` §2.2).
+    """Downstream predictor of ``[objective / N, m1, ..., mM]`` (`docs/surrogate.md` §2.2).
 
     Conv branch over the predicted LOG-occupancy: ``Conv(C->16)`` 32->16, ``Conv(16->32)`` 16->8,
     ``Conv(32->64)`` 8->4 (k4, s2, p1) and ``Conv(64->128, k4, s1, p0)`` 4->1, each with
@@ -133,9 +156,12 @@ class PredictNet(nn.Module):
     blocks.
 
     - ``fusion="late"`` (collaboration ``PredictNet``): θ -> 128 -> 256 -> 128, concat with the
-      conv features (256) -> ``Linear(256, 3)``.
+      conv features (256) -> ``Linear(256, 1 + M)``.
     - ``fusion="early"`` (teleoperation ``SAPredictNet``): θ -> 128, concat with the conv
-      features (256) -> 256 -> 128 -> ``Linear(128, 3)``.
+      features (256) -> 256 -> 128 -> ``Linear(128, 1 + M)``.
+
+    Only the head's width depends on the number of measures ``M``; both fusions take any
+    ``M >= 1`` (the paper's domains: ``M = 2``, ``Linear(·, 3)``).
 
     Args:
         solution_dim: Length of θ.
@@ -145,6 +171,8 @@ class PredictNet(nn.Module):
         solution_hidden: Widths of the θ branch before the fusion.
         fused_hidden: Widths after the concatenation, before the linear head.
         leaky_slope: Negative slope of the LeakyReLUs.
+        num_outputs: Width of the head, ``1 + M`` (:func:`outputs_for`); default
+            :data:`NUM_OUTPUTS` (the paper's two measures).
     """
 
     def __init__(
@@ -157,14 +185,18 @@ class PredictNet(nn.Module):
         solution_hidden: Sequence[int],
         fused_hidden: Sequence[int],
         leaky_slope: float,
+        num_outputs: int = NUM_OUTPUTS,
     ):
         super().__init__()
         fusion = resolve_fusion(fusion, channels)
         if len(conv_channels) != 4:
             raise ValueError("PredictNet needs exactly 4 conv widths (32->16->8->4->1)")
+        if int(num_outputs) < 2:
+            raise ValueError(f"num_outputs must be >= 2 (objective + measures), got {num_outputs}")
         self.solution_dim = int(solution_dim)
         self.channels = int(channels)
         self.fusion = fusion
+        self.num_outputs = int(num_outputs)
 
         conv: list[nn.Module] = []
         in_ch = self.channels
@@ -181,11 +213,12 @@ class PredictNet(nn.Module):
 
         self.solution_layers, sol_feats = _mlp(solution_hidden, self.solution_dim)
         self.fused_layers, fused_feats = _mlp(fused_hidden, sol_feats + self.conv_features)
-        self.head = nn.Linear(fused_feats, NUM_OUTPUTS)
+        self.head = nn.Linear(fused_feats, self.num_outputs)
 
     @classmethod
     def from_config(
-        cls, cfg: Mapping[str, Any], *, solution_dim: int, channels: int
+        cls, cfg: Mapping[str, Any], *, solution_dim: int, channels: int,
+        num_outputs: int = NUM_OUTPUTS,
     ) -> PredictNet:
         """Builds the net from the ``architecture.predictor`` config block.
 
@@ -203,10 +236,11 @@ class PredictNet(nn.Module):
             solution_hidden=list(sub["solution_hidden"]),
             fused_hidden=list(sub["fused_hidden"]),
             leaky_slope=float(cfg["leaky_slope"]),
+            num_outputs=num_outputs,
         )
 
     def forward(self, x: torch.Tensor, occupancy: torch.Tensor) -> torch.Tensor:
-        """Predicts ``(B, 3)`` from θ ``(B, d)`` and log-occupancy ``(B, C, 32, 32)``."""
+        """Predicts ``(B, 1 + M)`` from θ ``(B, d)`` and log-occupancy ``(B, C, 32, 32)``."""
         b = x.shape[0]
         grid = occupancy.reshape(b, self.channels, GRID_SIZE, GRID_SIZE)
         conv = self.conv_layers(grid).reshape(b, self.conv_features)
@@ -215,27 +249,36 @@ class PredictNet(nn.Module):
 
 
 class MLPNet(nn.Module):
-    """No-occupancy ablation: θ -> ``[objective / N, m1, m2]`` (`docs/surrogate.md` §2.2, unused variant).
+    """No-occupancy ablation: θ -> ``[objective / N, m1, ..., mM]`` (`docs/surrogate.md` §2.3).
 
     The reference's ``occ_input=False`` network: θ -> 128 -> 256 -> 256 -> 256 -> 128
-    (``Linear -> BN -> ReLU``) -> ``Linear(128, 3)``.
+    (``Linear -> BN -> ReLU``) -> ``Linear(128, 1 + M)`` (``Linear(128, 3)`` for the paper's
+    domains).
 
     Args:
         solution_dim: Length of θ.
         hidden: Hidden widths.
+        num_outputs: Width of the head, ``1 + M`` (:func:`outputs_for`); default
+            :data:`NUM_OUTPUTS`.
     """
 
-    def __init__(self, *, solution_dim: int, hidden: Sequence[int]):
+    def __init__(self, *, solution_dim: int, hidden: Sequence[int],
+                 num_outputs: int = NUM_OUTPUTS):
         super().__init__()
+        if int(num_outputs) < 2:
+            raise ValueError(f"num_outputs must be >= 2 (objective + measures), got {num_outputs}")
         self.solution_dim = int(solution_dim)
+        self.num_outputs = int(num_outputs)
         self.layers, feats = _mlp(hidden, self.solution_dim)
-        self.head = nn.Linear(feats, NUM_OUTPUTS)
+        self.head = nn.Linear(feats, self.num_outputs)
 
     @classmethod
-    def from_config(cls, cfg: Mapping[str, Any], *, solution_dim: int) -> MLPNet:
+    def from_config(cls, cfg: Mapping[str, Any], *, solution_dim: int,
+                    num_outputs: int = NUM_OUTPUTS) -> MLPNet:
         """Builds the net from the ``architecture.mlp`` config block (``hidden``)."""
-        return cls(solution_dim=solution_dim, hidden=list(cfg["hidden"]))
+        return cls(solution_dim=solution_dim, hidden=list(cfg["hidden"]),
+                   num_outputs=num_outputs)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        """Predicts ``(B, 3)`` from θ ``(B, d)``."""
+        """Predicts ``(B, 1 + M)`` from θ ``(B, d)``."""
         return self.head(self.layers(x))

@@ -3,10 +3,11 @@
 For a batch of RAW solutions θ (as asked from the emitters):
 
 - model input = ``domain.surrogate_input(θ)`` (collaboration zeroes entries 0, 3, 6);
-- ``ŷ = model(input)`` = ``[objective / N, m1, m2]`` (no de-normalization anywhere);
+- ``ŷ = model(input)`` = ``[objective / N, m1, ..., mM]`` (no de-normalization anywhere; the
+  ``M`` final-archive measures of the domain, ``M = 2`` for the paper's domains);
 - surrogate-archive objective = ``ŷ0 - reg(θ)`` with ``reg = domain.surrogate_regularization``
   (coefficient 1, normalized units);
-- surrogate-archive measures = ``[ŷ1, ŷ2] + domain.surrogate_extra_measures(θ)`` (the three
+- surrogate-archive measures = ``[ŷ1, ..., ŷM] + domain.surrogate_extra_measures(θ)`` (the three
   workspace measures for collaboration, none for teleoperation);
 - DSAS also needs the Jacobian ``(B, 1 + measure_dim, d)`` of these w.r.t. the raw θ, computed
   here by ONE batched reverse pass (no per-sample loop): the batch is replicated once per output
@@ -36,7 +37,7 @@ class SurrogateScores(NamedTuple):
 
     Attributes:
         objective: ``(B,)`` float64, ``ŷ0 - reg(θ)``.
-        measures: ``(B, search_measure_dim)`` float64, ``[ŷ1, ŷ2, extra...]``.
+        measures: ``(B, search_measure_dim)`` float64, ``[ŷ1, ..., ŷM, extra...]``.
         finite: ``(B,)`` bool, rows whose objective and measures are all finite.
     """
 
@@ -105,7 +106,8 @@ class SurrogateScorer:
         with torch.no_grad():
             extra = torch.as_tensor(domain.surrogate_extra_measures(probe))
         self.extra_dim = int(extra.reshape(1, -1).shape[1])
-        self.measure_dim = 2 + self.extra_dim
+        self.num_outputs = int(model.num_outputs)  # 1 + M: objective, final measures
+        self.measure_dim = model.num_measures + self.extra_dim
 
     # -------------------------------------------------------------------------------- helpers
 
@@ -126,7 +128,7 @@ class SurrogateScorer:
 
     def _assemble(self, y: np.ndarray, reg: np.ndarray, extra: np.ndarray):
         objective = y[:, 0] - self.reg_coeff * reg
-        measures = np.concatenate([y[:, 1:3], extra], axis=1)
+        measures = np.concatenate([y[:, 1 : self.num_outputs], extra], axis=1)
         finite = np.isfinite(objective) & np.isfinite(measures).all(axis=1)
         return objective, measures, finite
 
@@ -153,7 +155,7 @@ class SurrogateScorer:
     def score_with_jacobian(self, raw_solutions: np.ndarray) -> SurrogateJacobianScores:
         """Values and Jacobian ``(B, 1 + measure_dim, d)`` w.r.t. the raw solutions.
 
-        One forward + one backward pass over ``3 B`` rows for the network (replica ``k``
+        One forward + one backward pass over ``(1 + M) B`` rows for the network (replica ``k``
         back-propagates output ``k``), and one over ``(1 + E) B`` rows for the analytic
         ``reg`` / extra measures (float64). The network runs in ``inference.jacobian_dtype``.
         On a GPU the input crosses in that dtype without waiting, and the values and the
@@ -170,7 +172,7 @@ class SurrogateScorer:
             )
         model = self.model
         dev, dt = model.device, model.jacobian_dtype
-        n_out = 3
+        n_out = self.num_outputs
         with torch.inference_mode(False), torch.enable_grad():
             xr = x.to(dt).to(dev, non_blocking=True).repeat(n_out, 1).requires_grad_(True)
             y = model.forward_tensor(self._model_input(xr * 1.0), differentiable=True)
@@ -196,7 +198,7 @@ class SurrogateScorer:
         objective, measures, finite = self._assemble(y0.numpy(), reg, extra)
         jac = np.empty((b, 1 + self.measure_dim, d), dtype=np.float64)
         jac[:, 0] = (j_net[:, 0] - self.reg_coeff * j_aux[:, 0]).numpy()
-        jac[:, 1:3] = j_net[:, 1:3].numpy()
-        jac[:, 3:] = j_aux[:, 1:].numpy()
+        jac[:, 1:n_out] = j_net[:, 1:n_out].numpy()
+        jac[:, n_out:] = j_aux[:, 1:].numpy()
         finite &= np.isfinite(jac).reshape(b, -1).all(axis=1)
         return SurrogateJacobianScores(objective, measures, jac, finite)

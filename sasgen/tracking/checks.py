@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from urllib.parse import urlparse
 
-from sasgen.config.net import SERVICE_TIMEOUT_S, host_port, reachable
-from sasgen.config.validation import require
+from sasgen.config import require
+from sasgen.net import SERVICE_TIMEOUT_S, host_port, reachable
 
 __all__ = ["check_tracking_server"]
 

@@ -1,6 +1,7 @@
-"""Drawing: archive heatmaps (paper Fig. 8-9), top-down scenario figures, PyBullet replay
-animations, and the shared layout of the scenes. The report commands (:mod:`sasgen.report`)
-read runs from MLflow and call these.
+"""Domain-free drawing: archive heatmaps (paper Fig. 8-9) and figure saving (:mod:`.figures`).
+The report commands (:mod:`sasgen.report`) read runs from MLflow and call these. Nothing here
+imports :mod:`sasgen.domains`; the paper's table-top world (top-down figures, PyBullet replay
+animations, the scene layout) is drawn by :mod:`sasgen.domains.tabletop`.
 """
 
 from sasgen.viz.heatmap import save_archive_heatmap

@@ -18,11 +18,12 @@ def save_archive_heatmap(
     objective_name: str = "objective",
     vmin: float | None = None,
     vmax: float | None = None,
-) -> str:
-    """Saves a heatmap PNG of a 2-D grid archive and returns its path.
+) -> str | None:
+    """Saves a heatmap PNG of a 1-D or 2-D grid archive and returns its path (None, and
+    nothing written, for an archive of more dims: a heatmap shows two at most).
 
     Args:
-        archive: A 2-D pyribs ``GridArchive``.
+        archive: A 1-D or 2-D pyribs ``GridArchive``.
         path: PNG path.
         title: Figure title.
         measure_names: Axis labels.
@@ -33,12 +34,16 @@ def save_archive_heatmap(
     """
     from ribs.visualize import grid_archive_heatmap
 
-    fig = new_figure(figsize=(6, 4.5))
+    dims = int(archive.measure_dim)
+    if dims > 2:
+        return None
+    fig = new_figure(figsize=(6, 4.5) if dims == 2 else (6, 2.4))
     ax = fig.add_subplot()
     grid_archive_heatmap(archive, ax=ax, vmin=vmin, vmax=vmax, cmap="magma", aspect="auto",
                          cbar_kwargs={"label": objective_name})
     ax.set_xlabel(measure_names[0])
-    ax.set_ylabel(measure_names[1])
+    if dims == 2:
+        ax.set_ylabel(measure_names[1])
     ax.set_title(wrap_title(title, 60))
     fig.tight_layout()
     return os.fspath(save_figure(fig, path))

@@ -108,8 +108,8 @@ def test_pick_elite_rules():
 
 
 def test_gif_without_joint_record_falls_back_to_an_ee_marker(tmp_path):
+    from sasgen.domains.tabletop.animation import Camera, render_gif
     from sasgen.domains.teleop import VIEW
-    from sasgen.viz.animation import Camera, render_gif
 
     t = np.arange(1, 11) * 0.025
     traj = {"t": t, "robot_ee": np.column_stack([np.linspace(0.3, 0.6, 10),

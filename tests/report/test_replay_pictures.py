@@ -12,12 +12,8 @@ from PIL import Image
 from report_support import compose_config
 
 from sasgen.domains import ScenarioResult, build_domain
-from sasgen.domains.teleop import VIEW
-from sasgen.inspect.replay import replay
-from sasgen.report.config import ReplayConfig, parse_args
-from sasgen.report.runs import client_for, download_artifact
-from sasgen.viz import topdown as topdown_mod
-from sasgen.viz.animation import (
+from sasgen.domains.tabletop import topdown as topdown_mod
+from sasgen.domains.tabletop.animation import (
     SIDE_MARGIN,
     TEXT_BAND,
     Camera,
@@ -28,6 +24,10 @@ from sasgen.viz.animation import (
     render_gif,
     scene_points,
 )
+from sasgen.domains.teleop import VIEW
+from sasgen.inspect.replay import replay
+from sasgen.report.config import ReplayConfig, parse_args
+from sasgen.report.runs import client_for, download_artifact
 from sasgen.viz.figures import FIGURE_DPI
 
 W, H = 240, 180

@@ -302,7 +302,7 @@ import json, numpy as np, pandas as pd
 from pathlib import Path
 from sasgen.report.curves import GroupCurve, plot_curves
 from sasgen.report.heatmaps import ArchivePanel, plot_heatmap_grid
-from sasgen.viz.topdown import plot_topdown
+from sasgen.domains.tabletop.topdown import plot_topdown
 out = Path({str(tmp_path)!r})
 g = np.linspace(0, 10, 5)
 plot_curves([GroupCurve(domain="teleop", label="random", grid=g, runs=g[None], mean=g,

@@ -147,7 +147,7 @@ def test_the_reading_commands_keep_mlflow_info_lines_off_the_terminal(tmp_path):
     uri = f"sqlite:///{tmp_path}/mlflow.db"
     logging.getLogger("mlflow").setLevel(logging.INFO)
     with pytest.raises(LookupError, match="no MLflow store at"):
-        client_for(uri)
+        client_for(uri, must_exist=True)
     assert not (tmp_path / "mlflow.db").exists()
     from mlflow.tracking import MlflowClient
 

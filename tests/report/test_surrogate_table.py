@@ -170,18 +170,24 @@ def test_no_surrogate_runs_is_an_error(store, capsys):
 
 
 @pytest.mark.slow
-def test_real_sas_surrogates_cross_evaluate(tmp_path, mlflow_uri):
-    """Two tiny SAS runs on teleop, then the table with the real SurrogateModel / Dataset."""
+@pytest.mark.parametrize("domain, budget", [("teleop", 40), ("collab1", 24)])
+def test_real_sas_surrogates_cross_evaluate(tmp_path, mlflow_uri, domain, budget):
+    """Two tiny SAS runs, then the table with the real SurrogateModel / Dataset: teleop (one
+    occupancy channel, early fusion) and Collaboration I (two channels, late fusion, the
+    surrogate's extra region measures)."""
     from report_support import tiny_run
 
-    ensure_experiment(mlflow_uri, "sas-real", tmp_path / "art")
+    name = f"sas-real-{domain}"
+    ensure_experiment(mlflow_uri, name, tmp_path / "art")
     for seed in (1, 2):
-        tiny_run(mlflow_uri, "sas-real", tmp_path / f"s{seed}",
-                 ["algo=sas", "domain=teleop", f"seed={seed}", "budget=40",
-                  "algo.initial_sols=20", "algo.inner_itrs=5", "device=cpu"])
+        tiny_run(mlflow_uri, name, tmp_path / f"s{seed}",
+                 ["algo=sas", f"domain={domain}", f"seed={seed}", f"budget={budget}",
+                  f"algo.initial_sols={budget // 2}", "algo.inner_itrs=5", "device=cpu"])
     cfg = parse_args(SurrogateTableConfig, "surrogate_table",
-                     ["experiment=sas-real", f"tracking_uri={mlflow_uri}",
+                     [f"experiment={name}", f"tracking.uri={mlflow_uri}",
                       f"out={tmp_path / 'out'}"])
     outcome = build_surrogate_table(cfg)
     assert len(outcome.pairs) == 2
-    assert np.isfinite(outcome.table.iloc[0]["mae_objective_mean"])
+    row = outcome.table.iloc[0]
+    assert row["domain"] == domain
+    assert all(np.isfinite(row[k]) for k in row.index if k.startswith("mae_") and k.endswith("_mean"))

@@ -9,7 +9,8 @@ import pytest
 from hydra.errors import ConfigCompositionException
 from support import compose_config
 
-from sasgen.config import ConfigError, EvalConfig, validate
+from sasgen.assembly import validate
+from sasgen.config import ConfigError, EvalConfig
 
 
 def test_the_slurm_preset_is_dask_with_a_slurm_cluster():

@@ -1,4 +1,5 @@
 # Random search: uniform samples over the nominal scenario space (docs/algorithms.md §3.6).
+_target_: sasgen.algorithms.model_free.RandomSearch
 name: random
-kind: random
-# The other settings are AlgoConfig's defaults (sasgen/config/schemas.py).
+# The other settings are the defaults of its class's schema,
+# AlgoSettings (sasgen/algorithms/base.py).

@@ -128,7 +128,7 @@ class CollabSettings(DomainSettings):
     repair: RepairSettings = dataclasses.field(default_factory=RepairSettings)
 
 
-#: The animation's viewing direction onto the whole L of tables (``viz.animation.Camera`` fields).
+#: The animation's viewing direction onto the L of tables (``tabletop.animation.Camera`` fields).
 VIEW = {"target": (0.45, 0.3, 0.86), "distance": 1.7, "yaw": 125.0, "pitch": -55.0}
 
 #: Occupancy bounding box, the MDP grid bounds (`docs/domains.md` §4.10).
@@ -427,8 +427,8 @@ class CollabDomain(Domain):
     def draw_topdown(self, trajectories: Mapping[str, np.ndarray], path: Path, *, title: str,
                      outcome: str) -> Path:
         """The L of tables from above: both placement regions, goals, robot and human paths."""
-        from sasgen.viz.layout import PLACEMENT_REGIONS
-        from sasgen.viz.topdown import plot_topdown
+        from sasgen.domains.tabletop.layout import PLACEMENT_REGIONS
+        from sasgen.domains.tabletop.topdown import plot_topdown
 
         return plot_topdown(trajectories, path, regions=PLACEMENT_REGIONS, title=title,
                             outcome=outcome)
@@ -437,7 +437,7 @@ class CollabDomain(Domain):
                 fps: int, width: int, height: int, trail: int,
                 title: str) -> tuple[Path, bool | None]:
         """The MICO arm and the human hand over the whole L, with the agents' states."""
-        from sasgen.viz.animation import Camera, render_gif
+        from sasgen.domains.tabletop.animation import Camera, render_gif
 
         return render_gif(trajectories, path, view=Camera(**VIEW), frames=frames, fps=fps, width=width,
                           height=height, trail=trail, title=title, state_text=_state_text)

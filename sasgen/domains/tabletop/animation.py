@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from sasgen.viz.layout import (
+from sasgen.domains.tabletop.layout import (
     BASE_POSITION,
     GOAL_HALF,
     HUMAN_RADIUS,

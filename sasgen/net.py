@@ -1,11 +1,13 @@
-"""Reachability of a service address within a few seconds (tracking server, Dask scheduler)."""
+"""Reachability of a service address within a few seconds (tracking server, Dask scheduler):
+the network side of the service checks (:mod:`sasgen.tracking.checks`, :mod:`sasgen.eval.checks`),
+kept out of :mod:`sasgen.config`, whose checks look at values only."""
 
 from __future__ import annotations
 
 import socket
 from urllib.parse import urlparse
 
-from sasgen.config.validation import require
+from sasgen.config import require
 
 __all__ = ["SERVICE_TIMEOUT_S", "host_port", "reachable"]
 

@@ -9,8 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from sasgen.viz.figures import new_figure, save_figure
-from sasgen.viz.layout import (
+from sasgen.domains.tabletop.layout import (
     BASE_POSITION,
     GOAL_HALF,
     MAIN_TABLE,
@@ -18,6 +17,7 @@ from sasgen.viz.layout import (
     WORKSPACE_PLATES,
     Box,
 )
+from sasgen.viz.figures import new_figure, save_figure
 
 __all__ = ["path_segments", "plot_topdown", "time_mark_step"]
 
