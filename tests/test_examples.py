@@ -167,8 +167,10 @@ def test_no_occupancy_means_mlp_only(corridor):
 
     d = corridor()
     d.occupancy_names = ()
-    sas = algorithm_class("sas")
-    cfg = OmegaConf.create({"algo": {"inner_itrs": 10, "initial_sols": 10},
+    target = "sasgen.algorithms.surrogate_assisted.SAS"
+    sas = algorithm_class(target)
+    cfg = OmegaConf.create({"algo": {"_target_": target, "name": "sas", "inner_itrs": 10,
+                                     "initial_sols": 10},
                             "surrogate": {"model": "occupancy"}, "device": "cpu"})
     with pytest.raises(ConfigError, match="records no occupancy grids.*use surrogate=mlp"):
         sas.check_config(cfg, d)

@@ -60,11 +60,13 @@ def test_a_failed_background_retrain_is_counted_and_the_run_goes_on(tmp_path, mo
 
 
 def test_bad_pipeline_value_is_refused_with_its_key():
-    from hydra.errors import ConfigCompositionException
+    """The algorithm's own settings schema types algo.* when the config is checked (before
+    any work), naming the key and the choices."""
+    from sasgen.assembly import validate
+    from sasgen.config import ConfigError
 
-    with pytest.raises(ConfigCompositionException, match="algo.pipeline") as info:
-        compose_config(BASE + ["algo.pipeline=threads"])
-    assert "off, process, inline" in str(info.value.__cause__)
+    with pytest.raises(ConfigError, match=r"algo\.pipeline: .*off, process, inline"):
+        validate(compose_config(BASE + ["algo.pipeline=threads"]))
 
 
 def test_a_dead_trainer_process_is_a_counted_training_failure(tmp_path):
