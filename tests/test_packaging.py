@@ -66,7 +66,8 @@ def test_installed_wheel_composes_from_another_directory(wheel, tmp_path):
     import yaml
 
     cfg = yaml.safe_load(job.stdout)
-    assert cfg["algo"]["kind"] == "dsas"
+    assert cfg["algo"]["_target_"] == "sasgen.algorithms.surrogate_assisted.DSAS"
+    assert cfg["algo"]["name"] == "dsas"
     assert cfg["domain"]["name"] == "collab1"
     assert cfg["surrogate"]["model"] == "occupancy"
     assert not (elsewhere / "outputs").exists()
