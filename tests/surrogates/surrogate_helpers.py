@@ -111,3 +111,20 @@ def mlp_net(*, solution_dim: int):
     from sasgen.surrogates.networks import MLPNet
 
     return MLPNet.from_config(PAPER_ARCH["mlp"], solution_dim=solution_dim)
+
+
+def full_function(scorer, raw):
+    """The scored outputs as one ``(B, 1 + measure_dim)`` array."""
+    obj, meas, _ = scorer.score(raw)
+    return np.concatenate([obj[:, None], meas], axis=1)
+
+
+def finite_difference_jacobian(scorer, raw, shape, h=1e-6):
+    """Central differences of :func:`full_function`, shape ``(B, 1 + measure_dim, d)``."""
+    fd = np.zeros(shape)
+    for j in range(raw.shape[1]):
+        plus, minus = raw.copy(), raw.copy()
+        plus[:, j] += h
+        minus[:, j] -= h
+        fd[:, :, j] = (full_function(scorer, plus) - full_function(scorer, minus)) / (2 * h)
+    return fd

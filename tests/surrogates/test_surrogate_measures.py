@@ -18,6 +18,8 @@ from omegaconf import OmegaConf, open_dict
 from surrogate_helpers import (
     PAPER_ARCH,
     CollabLikeDomain,
+    finite_difference_jacobian,
+    full_function,
     mlp_net,
     occ_net,
     pred_net,
@@ -36,23 +38,6 @@ from sasgen.surrogates.networks import MLPNet, PredictNet
 
 FAST_TRAIN = {"training": {"epochs": 25, "batch_size": 16, "lr": 3e-3}}
 F64 = {"inference": {"dtype": "float64", "jacobian_dtype": "float64"}}
-
-
-def full_function(scorer, raw):
-    """The scored outputs as one ``(B, 1 + measure_dim)`` array."""
-    obj, meas, _ = scorer.score(raw)
-    return np.concatenate([obj[:, None], meas], axis=1)
-
-
-def finite_difference_jacobian(scorer, raw, shape, h=1e-6):
-    """Central differences of :func:`full_function`, shape ``(B, 1 + measure_dim, d)``."""
-    fd = np.zeros(shape)
-    for j in range(raw.shape[1]):
-        plus, minus = raw.copy(), raw.copy()
-        plus[:, j] += h
-        minus[:, j] -= h
-        fd[:, :, j] = (full_function(scorer, plus) - full_function(scorer, minus)) / (2 * h)
-    return fd
 
 
 def model_for(domain, cfg=FAST_TRAIN, seed=0, **kwargs):

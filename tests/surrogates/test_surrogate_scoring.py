@@ -9,6 +9,8 @@ from surrogate_helpers import (
     TELEOP_HI,
     TELEOP_LO,
     CollabLikeDomain,
+    finite_difference_jacobian,
+    full_function,
     TeleopLikeDomain,
     randomize_batchnorm,
 )
@@ -38,23 +40,6 @@ def raw_batch(domain, n, seed=0):
         lo, hi = np.array(TELEOP_LO), np.array(TELEOP_HI)
         return rng.uniform(lo - 0.05, hi + 0.05, size=(n, 9))  # some rows outside the box
     return rng.uniform(-0.2, 0.9, size=(n, domain.solution_dim))
-
-
-def full_function(scorer, raw):
-    """The scored outputs as one (B, 1 + measure_dim) array."""
-    obj, meas, _ = scorer.score(raw)
-    return np.concatenate([obj[:, None], meas], axis=1)
-
-
-def finite_difference_jacobian(scorer, raw, shape, h=1e-6):
-    """Central differences of :func:`full_function`, shape ``(B, 1 + measure_dim, d)``."""
-    fd = np.zeros(shape)
-    for j in range(raw.shape[1]):
-        plus, minus = raw.copy(), raw.copy()
-        plus[:, j] += h
-        minus[:, j] -= h
-        fd[:, :, j] = (full_function(scorer, plus) - full_function(scorer, minus)) / (2 * h)
-    return fd
 
 
 @pytest.mark.parametrize("domain", [TeleopLikeDomain(), CollabLikeDomain(9), CollabLikeDomain(11)])
