@@ -9,9 +9,9 @@ from surrogate_helpers import (
     TELEOP_HI,
     TELEOP_LO,
     CollabLikeDomain,
+    TeleopLikeDomain,
     finite_difference_jacobian,
     full_function,
-    TeleopLikeDomain,
     randomize_batchnorm,
 )
 
