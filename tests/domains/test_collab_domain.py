@@ -316,6 +316,26 @@ def test_sample_uniform_per_object(collab1_domain, human_domain) -> None:
     assert np.all((h[:, 9] >= 2.5) & (h[:, 9] <= 3.5) & (h[:, 10] >= 0.5) & (h[:, 10] <= 2.0))
 
 
+def test_sample_uniform_per_coordinate_is_the_reference() -> None:
+    """``random_region=per_coordinate``: x and y of a goal pick their regions independently
+    (the reference's per-coordinate bound sets), so about half the goals lie in neither region,
+    each coordinate still inside its own region's range; per_object is unchanged by the option."""
+    d = make_domain({"random_region": "per_coordinate"})
+    sols = d.sample_uniform(np.random.default_rng(0), 2000)
+    xs, ys = sols[:, 1::3], sols[:, 2::3]
+    regions = S.NOMINAL_REGIONS.region_of(np.stack([xs, ys], axis=-1))
+    assert 0.4 < np.mean(regions < 0) < 0.6
+    in_x = [(xs >= r.xmin) & (xs <= r.xmax) for r in S.NOMINAL_REGIONS]
+    in_y = [(ys >= r.ymin) & (ys <= r.ymax) for r in S.NOMINAL_REGIONS]
+    assert np.all(in_x[0] | in_x[1]) and np.all(in_y[0] | in_y[1])
+    assert np.all(sols[:, list(S.DEAD_INDICES)] == 0.0)
+    default = make_domain().sample_uniform(np.random.default_rng(3), 50)
+    same = S.sample_solutions(np.random.default_rng(3), 50, solution_dim=9)
+    assert np.array_equal(default, same)
+    with pytest.raises(ValueError, match="random_region"):
+        make_domain({"random_region": "per_axis"})
+
+
 def test_surrogate_helpers(collab1_domain, human_domain) -> None:
     sols = torch.tensor(
         [

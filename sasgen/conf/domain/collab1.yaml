@@ -37,6 +37,10 @@ human_penalty: reference
 # own_goal: each goal's grid keeps its own goal cell, so the scenario simulates (a fix,
 # docs/deviations.md §14); error: the reference, the scenario fails (docs/domains.md §4.4)
 shared_goal_cell: own_goal
+# Random search and the initial surrogate samples: per_object picks one region per goal, so
+# every sample is inside a region (a deviation, docs/deviations.md §4); per_coordinate is the
+# reference: a goal's x and y pick their regions independently, often outside both
+random_region: per_object
 # The human's UserBot command order. Its target is the next MDP cell at the hand's own height
 # (z = 0.96), so both orders give the same command; the released one is kept.
 user_command: drop_z_first

@@ -93,6 +93,13 @@ class SharedGoalCell(Choice):
     error = "error"  # the reference: the later write wins, value iteration fails, an error
 
 
+class RandomRegion(Choice):
+    """How random search and the initial samples pick a goal's region (`docs/deviations.md` §4)."""
+
+    per_object = "per_object"  # one region per goal: every sample inside a region (deviation)
+    per_coordinate = "per_coordinate"  # the reference: x and y each pick a region
+
+
 class HumanPenalty(Choice):
     """Human-search penalty added to the MIQP repair cost (paper App. G.2)."""
 
@@ -124,6 +131,7 @@ class CollabSettings(DomainSettings):
     collision_schedule: CollisionSchedule = MISSING  # sasgen/domains/collab/collision.py
     human_penalty: HumanPenalty = MISSING
     shared_goal_cell: SharedGoalCell = MISSING
+    random_region: RandomRegion = MISSING
     user_command: UserCommand = MISSING
     repair: RepairSettings = dataclasses.field(default_factory=RepairSettings)
 
@@ -217,6 +225,7 @@ class CollabDomain(Domain):
         self.human_penalty_reference = HumanPenalty(cfg.human_penalty) is HumanPenalty.reference
         self.user_command = UserCommand(cfg.user_command)
         self.shared_goal_cell = SharedGoalCell(cfg.shared_goal_cell)
+        self.random_region = RandomRegion(cfg.random_region).value
         cap = self.max_time
         if self.objective_kind is CollabObjective.team_performance:
             self.objective = Objective(
@@ -377,10 +386,12 @@ class CollabDomain(Domain):
     def sample_uniform(self, rng: np.random.Generator, n: int) -> np.ndarray:
         """Random solutions, the region chosen per object (see :func:`scenario.sample_solutions`).
 
-        DEVIATION: the reference picks the region bounds per *coordinate* (`docs/domains.md` §6
-        item 14); here per *object*, so samples are inside the nominal regions.
+        DEVIATION: the reference picks the region bounds per *coordinate* (`docs/deviations.md`
+        §4); by default here per *object* (``domain.random_region``), so samples are inside the
+        nominal regions.
         """
-        return S.sample_solutions(rng, n, solution_dim=self.solution_dim)
+        return S.sample_solutions(rng, n, solution_dim=self.solution_dim,
+                                  region_choice=self.random_region)
 
     def surrogate_input(self, solutions):
         """Zeroes the dead entries 0, 3, 6 (torch or numpy), `docs/algorithms.md` §5."""

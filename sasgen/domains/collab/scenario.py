@@ -26,6 +26,7 @@ __all__ = [
     "TEMPERATURE_BOUNDS",
     "VELOCITY_BOUNDS",
     "NOMINAL_REGIONS",
+    "REGION_CHOICES",
     "goal_xy",
     "zero_dead",
     "clip_human_params",
@@ -44,6 +45,10 @@ TEMPERATURE_BOUNDS: tuple[float, float] = (2.5, 3.5)
 VELOCITY_BOUNDS: tuple[float, float] = (0.5, 2.0)
 #: Nominal (unshrunk) goal regions: random-search bounds and the surrogate regulariser (§5).
 NOMINAL_REGIONS: RegionSet = placement_regions(eps=0.0)
+
+#: How :func:`sample_solutions` picks a goal's region: per object (default) or per coordinate
+#: (the reference, `docs/deviations.md` §4).
+REGION_CHOICES = ("per_object", "per_coordinate")
 #: Bounds of the "scaled_x" extra measure: region 0 starts at x = 0.52, region 1 ends at 0.298.
 _SCALED_X_LO, _SCALED_X_HI = NOMINAL_REGIONS[0].xmin, NOMINAL_REGIONS[1].xmax
 
@@ -162,24 +167,35 @@ def human_regularization(solutions: Any) -> Any:
 
 
 def sample_solutions(
-    rng: np.random.Generator, n: int, *, solution_dim: int, regions: RegionSet = NOMINAL_REGIONS
+    rng: np.random.Generator,
+    n: int,
+    *,
+    solution_dim: int,
+    regions: RegionSet = NOMINAL_REGIONS,
+    region_choice: str = "per_object",
 ) -> np.ndarray:
     """Uniform random solutions for random search / the initial surrogate data (§2.5 search).
 
-    Each goal picks one region uniformly, then x and y uniformly inside it. DEVIATION from the
-    reference (``UniformRandomEmitter`` and ``get_initial_em_sols`` pick the bound set per
-    *coordinate*, so x and y of a goal can come from different regions and many samples lie
-    outside both, `docs/domains.md` §6 item 14): here the region is chosen per *object*, so every
-    sample is inside the nominal regions (the MIQP then only resolves overlaps). Dead entries
+    ``region_choice="per_object"`` (the default): each goal picks one region uniformly, then x
+    and y uniformly inside it, so every sample is inside the nominal regions (the MIQP then only
+    resolves overlaps). DEVIATION from the reference (`docs/deviations.md` §4): its
+    ``UniformRandomEmitter`` and ``get_initial_em_sols`` pick the region per *coordinate*, so x
+    and y of a goal can come from different regions and many samples lie outside both (they
+    are then repaired and penalised); ``region_choice="per_coordinate"`` does that. Dead entries
     are 0; human search samples θ[9] ∈ [2.5, 3.5] and θ[10] ∈ [0.5, 2] uniformly.
     """
+    if region_choice not in REGION_CHOICES:
+        raise ValueError(f"region_choice must be one of {', '.join(REGION_CHOICES)}, "
+                         f"got {region_choice!r}")
     out = np.zeros((n, solution_dim))
     boxes = regions.as_array()  # (R, 4): xmin, xmax, ymin, ymax
     choice = rng.integers(0, len(regions), size=(n, 3))
+    # per_coordinate: a second, independent region for every goal's y
+    choice_y = choice if region_choice == "per_object" else rng.integers(0, len(regions), size=(n, 3))
     u = rng.random(size=(n, 3, 2))
-    b = boxes[choice]  # (n, 3, 4)
-    out[:, list(GOAL_X_INDICES)] = b[..., 0] + u[..., 0] * (b[..., 1] - b[..., 0])
-    out[:, list(GOAL_Y_INDICES)] = b[..., 2] + u[..., 1] * (b[..., 3] - b[..., 2])
+    bx, by = boxes[choice], boxes[choice_y]  # (n, 3, 4)
+    out[:, list(GOAL_X_INDICES)] = bx[..., 0] + u[..., 0] * (bx[..., 1] - bx[..., 0])
+    out[:, list(GOAL_Y_INDICES)] = by[..., 2] + u[..., 1] * (by[..., 3] - by[..., 2])
     if solution_dim >= 11:
         out[:, 9] = rng.uniform(*TEMPERATURE_BOUNDS, size=n)
         out[:, 10] = rng.uniform(*VELOCITY_BOUNDS, size=n)
