@@ -7,6 +7,8 @@
 #   REPORT_DIR=reports           where the reports go (reports/<experiment>)
 #   SWEEP_ROOT=multirun          Hydra sweep folders (SWEEP_ROOT/<experiment>/<time>)
 #   PYTHON=python
+#   DRY_RUN=0|1                  1: print the sweep / report commands without running them
+#                                (tests/report/test_experiments.py validates every smoke job)
 set -euo pipefail
 
 URI=${URI:-sqlite:///mlflow.db}
@@ -17,6 +19,7 @@ LAUNCHER=${LAUNCHER:-}
 REPORT_DIR=${REPORT_DIR:-reports}
 SWEEP_ROOT=${SWEEP_ROOT:-multirun}
 PYTHON=${PYTHON:-python}
+DRY_RUN=${DRY_RUN:-0}
 
 # exp_name <paper experiment name>: the MLflow experiment (suffix -smoke in smoke mode).
 exp_name() {
@@ -25,21 +28,28 @@ exp_name() {
 
 # sweep <conf/experiment config> <MLflow experiment> [extra Hydra overrides...]
 # tracking.experiment is passed explicitly: conf/config.yaml lists _self_ after the experiment
-# group, so the primary config's tracking.experiment would otherwise win.
+# group, so the primary config's tracking.experiment would otherwise win. A sweep of SAS /
+# DSAS passes $(smoke_surrogate) as extra overrides: the baselines have no inner loop, and
+# their settings schemas refuse algo.inner_itrs and algo.initial_sols.
 sweep() {
   local config=$1 name=$2
   shift 2
   local args=(-m "experiment=$config" "tracking.uri=$URI" "tracking.experiment=$name"
               "hydra.sweep.dir=$SWEEP_ROOT/$name/\${now:%Y-%m-%d_%H-%M-%S}_$config")
   if [[ $SMOKE == 1 ]]; then
-    args+=("budget=$SMOKE_BUDGET" "algo.inner_itrs=5" "algo.initial_sols=20"
-           "seed=$SMOKE_SEEDS" "progress=false")
+    args+=("budget=$SMOKE_BUDGET" "seed=$SMOKE_SEEDS" "progress=false")
   fi
   if [[ -n $LAUNCHER ]]; then
     args+=("hydra/launcher=$LAUNCHER")
   fi
   echo "+ $PYTHON -m sasgen ${args[*]} $*"
+  if [[ $DRY_RUN == 1 ]]; then return 0; fi
   "$PYTHON" -m sasgen "${args[@]}" "$@"
+}
+
+# smoke_surrogate: the smoke overrides of a SAS / DSAS sweep (none outside smoke mode).
+smoke_surrogate() {
+  if [[ $SMOKE == 1 ]]; then echo "algo.inner_itrs=5 algo.initial_sols=20"; fi
 }
 
 # report <MLflow experiment> [report args...]: tables, curves, heatmaps, tests.
@@ -47,6 +57,7 @@ report() {
   local name=$1
   shift
   echo "+ $PYTHON -m sasgen.report experiment=$name tracking.uri=$URI out=$REPORT_DIR/$name $*"
+  if [[ $DRY_RUN == 1 ]]; then return 0; fi
   "$PYTHON" -m sasgen.report "experiment=$name" "tracking.uri=$URI" "out=$REPORT_DIR/$name" "$@"
 }
 
@@ -54,6 +65,7 @@ report() {
 surrogate_report() {
   local name=$1
   shift
+  if [[ $DRY_RUN == 1 ]]; then return 0; fi
   "$PYTHON" -m sasgen.report.surrogate_table "experiment=$name" "tracking.uri=$URI" \
     "out=$REPORT_DIR/$name" "$@"
 }
@@ -62,11 +74,12 @@ surrogate_report() {
 replay_best() {
   local name=$1
   shift
+  if [[ $DRY_RUN == 1 ]]; then echo "+ replay the best elite of every run of $name"; return 0; fi
   local ids
   ids=$("$PYTHON" - "$URI" "$name" <<'PY'
 import sys
 from sasgen.report.runs import client_for, fetch_runs
-for r in fetch_runs(client_for(sys.argv[1]), [sys.argv[2]]):
+for r in fetch_runs(client_for(sys.argv[1], must_exist=True), [sys.argv[2]]):
     print(r.run_id)
 PY
 )
@@ -81,7 +94,8 @@ PY
 study() {
   local name=$1 baselines=$2 surrogates=$3
   sweep "$baselines" "$name"
-  sweep "$surrogates" "$name"
+  # shellcheck disable=SC2046  # word splitting intended: zero or two overrides
+  sweep "$surrogates" "$name" $(smoke_surrogate)
   report "$name"
   surrogate_report "$name"
 }

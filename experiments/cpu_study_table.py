@@ -44,7 +44,7 @@ def _at_budget(client, run, budget: int) -> dict[str, float] | None:
 
 
 def build_table(uri: str, experiment: str, budgets: list[int]) -> list[dict]:
-    client = client_for(uri)
+    client = client_for(uri, must_exist=True)
     runs = fetch_runs(client, [experiment])
     cells: dict[tuple[str, str, int], list[dict]] = defaultdict(list)
     for run in runs:

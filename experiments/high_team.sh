@@ -4,6 +4,7 @@
 #   experiments/high_team.sh      SMOKE=1 experiments/high_team.sh
 source "$(dirname "$0")/_lib.sh"
 NAME=$(exp_name paper-high-team)
-sweep high_team "$NAME"
+# shellcheck disable=SC2046  # word splitting intended: zero or two overrides
+sweep high_team "$NAME" $(smoke_surrogate)
 report "$NAME"
 replay_best "$NAME"

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# Every paper study at a tiny budget (SMOKE=1: budget $SMOKE_BUDGET, algo.inner_itrs=5,
-# algo.initial_sols=20, seeds $SMOKE_SEEDS), each followed by its report; MLflow experiments
+# Every paper study at a tiny budget (SMOKE=1: budget $SMOKE_BUDGET, seeds $SMOKE_SEEDS; SAS and
+# DSAS also algo.inner_itrs=5, algo.initial_sols=20), each followed by its report; MLflow experiments
 # are named <study>-smoke. DSAS/SAS sweeps are skipped with a warning while sasgen.surrogates
 # is not importable.
 #   experiments/smoke.sh                          # all studies

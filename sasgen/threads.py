@@ -9,8 +9,9 @@ and on the other jobs), so by default a job uses the CPUs it actually has:
 3. inside a sweep whose launcher runs jobs side by side, the launcher's share: ``available //
    n_jobs`` for joblib (``hydra/launcher=local_parallel``), ``cpus_per_task`` for submitit;
 4. otherwise the CPUs the process may run on (its affinity mask, capped by a cgroup CPU
-   quota), less the CPUs other processes keep busy when the job starts (:func:`busy_cpus`,
-   measured over a fraction of a second), and at least one.
+   quota), less the CPUs of its affinity set that other processes keep busy when the job
+   starts (:func:`busy_cpus`, measured over a fraction of a second; not under a cgroup quota,
+   where /proc/stat shows the host's load), and at least one.
 
 Only the evaluation children follow this count; the search process always runs one thread
 (:func:`apply_threads`), so the archive is the same whatever the count, and so whatever the load
@@ -62,25 +63,49 @@ def available_cpus() -> int:
     return max(1, min(n, quota) if quota else n)
 
 
-def _cpu_times(stat: Path) -> tuple[int, int]:
-    """(all, idle) jiffies of the machine's first ``/proc/stat`` line (idle + iowait)."""
-    vals = [int(v) for v in stat.read_text().splitlines()[0].split()[1:9]]
-    return sum(vals), vals[3] + (vals[4] if len(vals) > 4 else 0)
+def _own_cpus() -> set[int] | None:
+    """The CPU numbers of this process's affinity mask, or None where it cannot be read."""
+    try:
+        return set(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        return None
+
+
+def _cpu_times(stat: Path, cpus: set[int] | None = None) -> tuple[int, int]:
+    """(all, idle) jiffies (idle + iowait) summed over the ``/proc/stat`` lines of ``cpus``
+    (``cpuN``), or of the machine's first, aggregate line where ``cpus`` is None."""
+    lines = stat.read_text().splitlines()
+    if cpus is None:
+        rows = [lines[0]]
+    else:
+        rows = [ln for ln in lines
+                if ln.startswith("cpu") and ln[3:4].isdigit() and int(ln.split()[0][3:]) in cpus]
+        if not rows:
+            raise ValueError("no /proc/stat line for the job's CPUs")
+    total = idle = 0
+    for row in rows:
+        vals = [int(v) for v in row.split()[1:9]]
+        total += sum(vals)
+        idle += vals[3] + (vals[4] if len(vals) > 4 else 0)
+    return total, idle
 
 
 def busy_cpus(window_s: float = 0.3, stat: Path = Path("/proc/stat")) -> float | None:
-    """CPUs the machine's processes keep busy, averaged over ``window_s`` seconds (Linux
-    ``/proc/stat``), or None where that cannot be read. Measured at a job's start, before it
-    starts any work of its own, it is the load of the other processes."""
+    """CPUs of this job's own set (its affinity mask) that the machine's processes keep busy,
+    averaged over ``window_s`` seconds (Linux ``/proc/stat``), or None where that cannot be
+    read. Measured at a job's start, before it starts any work of its own, it is the load of
+    the other processes on the job's CPUs: under ``taskset`` or a CPU set, load on the rest of
+    the host does not count."""
+    cpus = _own_cpus()
     try:
-        all0, idle0 = _cpu_times(stat)
+        all0, idle0 = _cpu_times(stat, cpus)
         time.sleep(window_s)
-        all1, idle1 = _cpu_times(stat)
+        all1, idle1 = _cpu_times(stat, cpus)
     except (OSError, ValueError, IndexError):
         return None
     if all1 <= all0:
         return None
-    return (1.0 - (idle1 - idle0) / (all1 - all0)) * (os.cpu_count() or 1)
+    return (1.0 - (idle1 - idle0) / (all1 - all0)) * (len(cpus) if cpus else os.cpu_count() or 1)
 
 
 def _launcher_share(launcher: Any, available: int) -> int | None:
@@ -123,7 +148,9 @@ def job_threads(explicit: int | None = None, *, launcher: Any = None,
     share = _launcher_share(launcher, available)
     if share is not None:
         return share, "launcher"
-    busy = busy_cpus()
+    # Under a cgroup CPU quota (a container) /proc/stat shows the whole host's load, which
+    # says nothing of the job's share: no load rule there.
+    busy = busy_cpus() if _cgroup_quota() is None else None
     if busy is not None and round(busy) >= 1 and available > 1:
         n = max(1, available - round(busy))
         if n < available:

@@ -40,6 +40,7 @@ def test_the_count_follows_the_load_at_the_start(monkeypatch):
     """With no setting, launcher or SLURM count, the job takes the CPUs other processes leave
     free when it starts (the archive does not depend on it: test_archive_is_independent...)."""
     monkeypatch.setattr(T, "available_cpus", lambda: 8)
+    monkeypatch.setattr(T, "_cgroup_quota", lambda: None)
     for busy, want in [(0.0, (8, "cpus")), (0.4, (8, "cpus")), (1.2, (7, "load")),
                        (3.6, (4, "load")), (12.0, (1, "load")), (None, (8, "cpus"))]:
         monkeypatch.setattr(T, "busy_cpus", lambda b=busy: b)
@@ -52,13 +53,45 @@ def test_the_count_follows_the_load_at_the_start(monkeypatch):
 def test_busy_cpus_from_two_reads_of_proc_stat(monkeypatch):
     """(1 − idle share of the jiffies between two reads) × the CPU count."""
     reads = iter([(1000, 600), (1400, 800)])  # 400 jiffies, 200 idle: half the CPUs busy
-    monkeypatch.setattr(T, "_cpu_times", lambda stat: next(reads))
-    monkeypatch.setattr(os, "cpu_count", lambda: 4)
+    monkeypatch.setattr(T, "_cpu_times", lambda stat, cpus: next(reads))
+    monkeypatch.setattr(T, "_own_cpus", lambda: {0, 1, 2, 3})
     assert T.busy_cpus(window_s=0.0) == pytest.approx(2.0)
     monkeypatch.undo()
     assert T.busy_cpus(window_s=0.0, stat=T.Path("/nonexistent/stat")) is None
     measured = T.busy_cpus(window_s=0.05)
     assert measured is None or 0.0 <= measured <= (os.cpu_count() or 1)
+
+
+def test_busy_cpus_counts_only_the_jobs_own_cpus(tmp_path, monkeypatch):
+    """Load on CPUs outside the job's affinity set does not count; under a cgroup quota the
+    load rule is off (the host's /proc/stat says nothing of the job's share)."""
+    def stat(cpu2_busy: int) -> str:
+        # cpu  user nice system idle iowait irq softirq steal
+        return "\n".join(["cpu  0 0 0 0 0 0 0 0",
+                          "cpu0 100 0 0 900 0 0 0 0", "cpu1 100 0 0 900 0 0 0 0",
+                          f"cpu2 {cpu2_busy} 0 0 {1000 - cpu2_busy} 0 0 0 0",
+                          "intr 5"]) + "\n"
+    path = tmp_path / "stat"
+    path.write_text(stat(0))
+    assert T._cpu_times(path, {0, 1}) == (2000, 1800)
+    assert T._cpu_times(path, {2}) == (1000, 1000)
+    with pytest.raises(ValueError):
+        T._cpu_times(path, {7})
+    # 1,000 jiffies later: CPUs 0 and 1 idle throughout, CPU 2 busy throughout
+    later = "\n".join(["cpu  0 0 0 0 0 0 0 0", "cpu0 100 0 0 1900 0 0 0 0",
+                       "cpu1 100 0 0 1900 0 0 0 0", "cpu2 1000 0 0 1000 0 0 0 0"]) + "\n"
+    reads = iter([stat(0), later])
+    monkeypatch.setattr(T.Path, "read_text", lambda self: next(reads))
+    monkeypatch.setattr(T, "_own_cpus", lambda: {0, 1})
+    assert T.busy_cpus(window_s=0.0, stat=path) == 0.0  # the job's CPUs are idle
+    reads = iter([stat(0), later])
+    monkeypatch.setattr(T, "_own_cpus", lambda: {0, 1, 2})
+    assert T.busy_cpus(window_s=0.0, stat=path) == pytest.approx(1.0)
+    monkeypatch.undo()
+    monkeypatch.setattr(T, "available_cpus", lambda: 8)
+    monkeypatch.setattr(T, "busy_cpus", lambda: 5.0)
+    monkeypatch.setattr(T, "_cgroup_quota", lambda: 8)
+    assert T.job_threads(None, launcher=None, env={}) == (8, "cpus")
 
 
 def test_available_cpus_reads_affinity_and_cgroup_quota(tmp_path, monkeypatch):

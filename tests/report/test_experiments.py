@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import os
 import subprocess
 import sys
@@ -98,6 +99,44 @@ def test_smoke_rejects_unknown_study():
     res = subprocess.run(["bash", str(EXPERIMENTS / "smoke.sh"), "nope"], capture_output=True,
                          text=True, timeout=30)
     assert res.returncode == 2 and "unknown study" in res.stderr
+
+
+SMOKE_STUDIES = ("main", "blend", "human_search", "ablation_reg", "high_team")
+
+
+def _smoke_sweeps(study: str) -> list[list[str]]:
+    """The overrides of every ``python -m sasgen -m`` line of a study script in smoke mode."""
+    env = dict(os.environ, SMOKE="1", DRY_RUN="1")
+    res = subprocess.run(["bash", str(EXPERIMENTS / f"{study}.sh")], env=env, cwd=ROOT,
+                         capture_output=True, text=True, timeout=60)
+    assert res.returncode == 0, res.stderr
+    sweeps = []
+    for line in res.stdout.splitlines():
+        words = line.split()
+        if words[:5] == ["+", "python", "-m", "sasgen", "-m"]:
+            sweeps.append([w for w in words[5:] if not w.startswith("hydra.")])
+    return sweeps
+
+
+@pytest.mark.parametrize("study", SMOKE_STUDIES)
+def test_every_smoke_job_validates(study):
+    """A job of each algorithm of each smoke sweep (the script's overrides, the config's sweep
+    params) composes and validates: the smoke overrides suit every algorithm they reach."""
+    sweeps = _smoke_sweeps(study)
+    assert sweeps and (ROOT / "experiments" / "smoke.sh").read_text().count(study) >= 1
+    for overrides in sweeps:
+        cli = dict(o.split("=", 1) for o in overrides)
+        params = OmegaConf.to_container(_compose([f"experiment={cli['experiment']}"])
+                                        .hydra.sweeper.params)
+        params.update({k: v for k, v in cli.items() if k in params})
+        fixed = [f"{k}={v}" for k, v in cli.items() if k not in params]
+        # every algorithm of the sweep (the smoke keys depend on it), other params' first value
+        grid = [[f"{k}={v}" for v in str(vals).split(",")[: None if k == "algo" else 1]]
+                for k, vals in params.items() if k != "seed"]
+        for job in itertools.product(*grid):
+            cfg = _compose([*fixed, *job, "seed=1"])
+            validate(cfg)
+            assert cfg.budget == 60
 
 
 @pytest.mark.slow
