@@ -67,7 +67,7 @@ def main() -> None:
     args = ap.parse_args()
 
     from sasgen.domains import build_domain
-    from sasgen.eval import SerialEvaluator
+    from sasgen.eval import LocalEvaluator
     from sasgen.eval.dask import DaskEvaluator
     from sasgen.eval.local import domain_cfg_dict
 
@@ -77,7 +77,7 @@ def main() -> None:
     sols = domain.sample_uniform(rng, args.n)
     seeds = rng.integers(0, 2**31 - 1, size=args.n)
 
-    serial = SerialEvaluator(domain_cfg=cfg, timeout_s=0)
+    serial = LocalEvaluator(domain_cfg=cfg, timeout_s=0)
     serial.evaluate(sols[:4], seeds[:4])  # warm-up: build the domain in this process
     t_serial, t_dask, t_pool = [], [], []
     plain_cfg = domain_cfg_dict(cfg)

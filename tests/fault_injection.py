@@ -1,7 +1,7 @@
 """Faults injected into evaluation processes (local child processes, Dask workers).
 
 Functions here are importable by reference in a spawned child (``tests/`` is on ``sys.path``),
-so they can be passed as ``SerialEvaluator(initializer=...)`` or to
+so they can be passed as ``LocalEvaluator(initializer=...)`` or to
 ``Client.register_worker_callbacks``.
 """
 

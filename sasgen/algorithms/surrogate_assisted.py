@@ -33,7 +33,7 @@ from sasgen.qd.downsample import downsample_elites, evaluation_batch
 from sasgen.qd.emitters import cma_emitters
 from sasgen.qd.fast import single_blas_thread
 from sasgen.qd.patience import BlockPatience
-from sasgen.surrogates.errors import prediction_errors
+from sasgen.surrogates.metrics import prediction_errors
 
 __all__ = ["DSAS", "SAS", "SurrogateAssistedSearch", "SurrogateAssistedSettings",
            "surrogate_errors"]
@@ -86,7 +86,7 @@ def surrogate_errors(
     predicted: np.ndarray, results: list[ScenarioResult], *, domain: Domain, final_archive
 ) -> dict[str, float]:
     """Surrogate accuracy on freshly evaluated scenarios (paper Table 1): the `surrogate/...` metrics
-    of one outer iteration, computed by :func:`~sasgen.surrogates.errors.prediction_errors`.
+    of one outer iteration, computed by :func:`~sasgen.surrogates.metrics.prediction_errors`.
 
     Args:
         predicted: Raw model outputs ``(n, 1 + M)`` = [objective/N, m1, ..., mM] for the

@@ -10,9 +10,9 @@ from __future__ import annotations
 from typing import Any
 
 from sasgen.eval.base import Evaluator
-from sasgen.eval.local import SerialEvaluator
+from sasgen.eval.local import LocalEvaluator, SerialEvaluator  # noqa: F401 (deprecated name)
 
-__all__ = ["Evaluator", "SerialEvaluator", "build_evaluator"]
+__all__ = ["Evaluator", "LocalEvaluator", "build_evaluator"]
 
 
 def _cluster_settings(eval_cfg: Any) -> dict[str, Any]:
@@ -39,7 +39,7 @@ def build_evaluator(eval_cfg: Any, domain_cfg: Any, *, threads: int = 1,
     kind = str(eval_cfg.kind)  # an EvalKind, checked when the config is composed
     if kind == "local":
         n = eval_cfg.n_workers
-        return SerialEvaluator(
+        return LocalEvaluator(
             domain_cfg=domain_cfg,
             timeout_s=float(eval_cfg.timeout_s),
             timeout_retry_factor=float(eval_cfg.timeout_retry_factor),

@@ -35,7 +35,7 @@ from sasgen.domains.base import Domain, ScenarioResult
 from sasgen.eval.base import Evaluator
 from sasgen.eval.worker import adopt_domain, evaluate_chunk
 
-__all__ = ["Isolation", "SerialEvaluator", "domain_cfg_dict"]
+__all__ = ["Isolation", "LocalEvaluator", "domain_cfg_dict"]
 
 log = logging.getLogger(__name__)
 
@@ -65,7 +65,7 @@ def _child_init(initializer: Callable[[], None] | None) -> None:
         initializer()
 
 
-class SerialEvaluator(Evaluator):
+class LocalEvaluator(Evaluator):
     """Evaluates scenarios on this machine: in ``workers`` child processes, or in this one.
 
     Args:
@@ -200,3 +200,8 @@ class SerialEvaluator(Evaluator):
 
     def close(self) -> None:
         self._discard_pool()
+
+
+#: Deprecated: the former name of :class:`LocalEvaluator` (``eval=local``; it runs a pool of
+#: child processes, not a serial loop), kept for outside code that imports it.
+SerialEvaluator = LocalEvaluator

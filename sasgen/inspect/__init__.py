@@ -9,4 +9,8 @@ own hooks (:meth:`~sasgen.domains.Domain.draw_topdown`, :meth:`~sasgen.domains.D
 - ``python -m sasgen.inspect.explore run_id=<id> [top=K]``: the scenario explorer, one
   self-contained HTML page (:mod:`sasgen.inspect.explore`, page model in
   :mod:`sasgen.inspect.explore_model`).
+
+Their settings are :mod:`sasgen.inspect.config`'s (site overrides in ``conf/report.yaml``); the
+``key=value`` parser and the MLflow reader are the report's (:mod:`sasgen.report.config`,
+:mod:`sasgen.report.runs`).
 """

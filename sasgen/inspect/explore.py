@@ -34,13 +34,13 @@ import tempfile
 import time
 from importlib import resources
 from pathlib import Path
-from typing import Any, List
+from typing import Any
 
 import numpy as np
 import pandas as pd
 from omegaconf import DictConfig, OmegaConf
 
-from sasgen.config import EvalConfig
+from sasgen.inspect.config import ExploreConfig
 from sasgen.inspect.explore_model import (
     Selection,
     block_dims,
@@ -51,7 +51,7 @@ from sasgen.inspect.explore_model import (
     select_cells,
 )
 from sasgen.inspect.replay import check_replay, pick_elite, replay_title
-from sasgen.report.config import GifConfig, UsageError, run_command
+from sasgen.report.config import UsageError, run_command
 from sasgen.report.runs import client_for, download_artifact
 
 __all__ = ["ExploreConfig", "ExploreOutcome", "build_explorer", "explore", "main",
@@ -64,42 +64,6 @@ ARTIFACT_DIR = "explorer"
 _TEMPLATE = "explorer.html"
 _DATA_MARK = "/*__EXPLORER_DATA__*/null"
 _IMAGES_MARK = "/*__EXPLORER_IMAGES__*/null"
-
-
-def _explore_gif() -> GifConfig:
-    return GifConfig(frames=24, fps=8, width=320, height=240, trail=30)
-
-
-def _explore_eval() -> EvalConfig:
-    return EvalConfig(kind="local", chunk_size=1)
-
-
-@dataclasses.dataclass
-class ExploreConfig:
-    """``python -m sasgen.inspect.explore``: the scenario explorer of one run.
-
-    Attributes:
-        run_id: MLflow run id of the run whose final archive is explored.
-        tracking_uri: MLflow tracking URI.
-        out: Output folder (default ``reports/explore/<run_id>``).
-        top: Pre-render this many highest-objective (most challenging) elites (>= 0).
-        blocks: Also pre-render one elite (the highest objective) per downsample block.
-        downsample_dims: The downsample grid over the final archive (empty: the leading
-            entries of the domain's ``downsample_dims``).
-        log_to_mlflow: Log the page under ``explorer/`` of the run.
-        eval: Where the replays and renderings run (``kind=local`` or ``dask``).
-        gif: The animation settings (``enabled=false``: no animations).
-    """
-
-    run_id: str = "???"
-    tracking_uri: str = "sqlite:///mlflow.db"
-    out: str | None = None
-    top: int = 10
-    blocks: bool = True
-    downsample_dims: List[int] = dataclasses.field(default_factory=list)
-    log_to_mlflow: bool = True
-    eval: EvalConfig = dataclasses.field(default_factory=_explore_eval)
-    gif: GifConfig = dataclasses.field(default_factory=_explore_gif)
 
 
 @dataclasses.dataclass
@@ -163,7 +127,7 @@ def render_scenario(job: dict[str, Any]) -> dict[str, Any]:
 
     Args:
         job: ``domain`` (the plain domain config), ``trajectories``, ``title``, ``outcome``,
-            ``gif`` (a dict of :class:`~sasgen.report.config.GifConfig` fields) and
+            ``gif`` (a dict of :class:`~sasgen.inspect.config.GifConfig` fields) and
             ``gif_title``.
 
     Returns:

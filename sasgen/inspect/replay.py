@@ -39,7 +39,8 @@ import pandas as pd
 from omegaconf import DictConfig, OmegaConf
 
 from sasgen.domains.base import Domain, EpisodeOutcome
-from sasgen.report.config import ReplayConfig, UsageError, run_command
+from sasgen.inspect.config import ReplayConfig
+from sasgen.report.config import UsageError, run_command
 from sasgen.report.runs import client_for, download_artifact
 
 __all__ = [
@@ -244,7 +245,7 @@ def replay_title(cfg: DictConfig, run_id: str, elite: Elite, domain: Domain) -> 
 
 
 def replay(cfg: DictConfig, *, client=None) -> ReplayOutcome:
-    """Runs the replay described by a :class:`~sasgen.report.config.ReplayConfig`.
+    """Runs the replay described by a :class:`~sasgen.inspect.config.ReplayConfig`.
 
     Args:
         cfg: The replay settings.

@@ -1,9 +1,11 @@
-"""Typed settings of the report commands and their ``key=value`` command-line parser.
+"""Typed settings of the report commands and the ``key=value`` command-line parser.
 
-The three commands (``python -m sasgen.report``, ``python -m sasgen.report.surrogate_table``,
-``python -m sasgen.inspect.replay``) take Hydra-style ``key=value`` arguments. They are not Hydra
-apps: Hydra would treat ``experiment=<name>`` as the ``conf/experiment/`` config group of the
-main app and rejects comma values such as ``cell=3,40`` outside multirun. Instead each command
+The report commands (``python -m sasgen.report``, ``python -m sasgen.report.surrogate_table``)
+and the inspect commands (``python -m sasgen.inspect.replay``, ``python -m
+sasgen.inspect.explore``, whose settings are :mod:`sasgen.inspect.config`'s) take Hydra-style
+``key=value`` arguments, read by the parser here. They are not Hydra apps: Hydra would treat
+``experiment=<name>`` as the ``conf/experiment/`` config group of the main app and rejects
+comma values such as ``cell=3,40`` outside multirun. Instead each command
 has a structured schema (a dataclass, as in :mod:`sasgen.config`) that holds its defaults; the
 matching section of ``conf/report.yaml`` (site overrides, empty as shipped) and then the
 arguments are merged on top with OmegaConf: a mistyped key or a wrong-typed value fails with a
@@ -23,8 +25,6 @@ from omegaconf.errors import OmegaConfBaseException
 
 __all__ = [
     "CONF_FILE",
-    "GifConfig",
-    "ReplayConfig",
     "ReportConfig",
     "SurrogateTableConfig",
     "KEY_ALIASES",
@@ -122,53 +122,6 @@ class SurrogateTableConfig(RunSelection):
     device: str = "cpu"
     batch_size: int = 1000
     log_to_mlflow: bool = True
-
-
-@dataclasses.dataclass
-class GifConfig:
-    """PyBullet TinyRenderer animation of a replay.
-
-    Attributes:
-        enabled: Render the GIF at all.
-        frames: Frames sampled uniformly over the episode (plus the last tick).
-        fps: Playback frame rate.
-        width: Image width in pixels.
-        height: Image height in pixels.
-        trail: EE trail markers shown in the scene.
-    """
-
-    enabled: bool = True
-    frames: int = 60
-    fps: int = 10
-    width: int = 480
-    height: int = 360
-    trail: int = 40
-
-
-@dataclasses.dataclass
-class ReplayConfig:
-    """``python -m sasgen.inspect.replay``: re-simulate and render one archived elite.
-
-    Attributes:
-        run_id: MLflow run id of the run whose final archive holds the elite.
-        tracking_uri: MLflow tracking URI.
-        out: Output folder (default ``reports/replay/<run_id>/<pick>``).
-        best: Pick the elite with the best objective (the default when nothing else is given).
-        cell: Pick the elite of this final-archive cell, ``"i,j"`` (grid indices).
-        measures: Pick the elite nearest to this measure vector, ``"m1,m2"`` (distance in units
-            of each measure's archive range).
-        log_to_mlflow: Log the figures under ``replay/`` of the replayed run.
-        gif: The animation settings.
-    """
-
-    run_id: str = "???"
-    tracking_uri: str = "sqlite:///mlflow.db"
-    out: str | None = None
-    best: bool = False
-    cell: str | None = None
-    measures: str | None = None
-    log_to_mlflow: bool = True
-    gif: GifConfig = dataclasses.field(default_factory=GifConfig)
 
 
 def _string_fields(schema: type) -> set[str]:

@@ -40,7 +40,7 @@ __all__ = [
 REPORT_TAG = "sasgen.report"
 
 #: The built-in algorithms in the paper's order, and their labels: the classes' own
-#: ``report_rank`` and ``label`` (sasgen/algorithms/; tests/test_algorithm_plugins.py checks
+#: ``report_rank`` and ``label`` (sasgen/algorithms/; tests/algorithms/test_registry.py checks
 #: that they agree), kept here so that a report needs no algorithm code.
 ALGO_ORDER = ("dsas", "sas", "cma_mae", "map_elites", "random")
 ALGO_LABELS = {"dsas": "DSAS", "sas": "SAS", "cma_mae": "CMA-MAE", "map_elites": "MAP-Elites",

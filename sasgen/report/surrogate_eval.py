@@ -8,7 +8,7 @@ true one, and the mean Manhattan distance between the predicted and true cells.
 
 The loaders read a run's files with :mod:`sasgen.surrogates` (``SurrogateModel`` +
 ``load_state_dict``, ``SurrogateDataset.load``); they are injectable so the arithmetic is
-testable on its own. The errors are :func:`sasgen.surrogates.errors.prediction_errors`, the
+testable on its own. The errors are :func:`sasgen.surrogates.metrics.prediction_errors`, the
 same computation as the runs' ``surrogate/...`` metrics.
 """
 
@@ -20,7 +20,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from sasgen.surrogates.errors import prediction_errors
+from sasgen.surrogates.metrics import prediction_errors
 
 __all__ = [
     "DatasetLoader",

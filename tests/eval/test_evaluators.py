@@ -11,7 +11,7 @@ import pytest
 from fault_injection import poison_teleop
 from support import compose_config
 
-from sasgen.eval import SerialEvaluator
+from sasgen.eval import LocalEvaluator
 from sasgen.eval.dask import DaskEvaluator
 from sasgen.run import run
 
@@ -33,7 +33,7 @@ def test_serial_timeout_is_a_failure(teleop_cfg, monkeypatch):
     from sasgen.domains.teleop import TeleopDomain
 
     monkeypatch.setattr(TeleopDomain, "simulate", _hang)
-    ev = SerialEvaluator(domain_cfg=teleop_cfg, timeout_s=0.3, isolation="none")
+    ev = LocalEvaluator(domain_cfg=teleop_cfg, timeout_s=0.3, isolation="none")
     t0 = time.perf_counter()
     results = ev.evaluate(np.tile(np.array([0.6, 0.05, 0.55, 0.0, 0, 0, 0, 0, 0]), (2, 1)),
                           np.array([1, 2]))
@@ -51,7 +51,7 @@ def test_a_scenario_past_the_limit_gets_one_retry_with_a_longer_one(teleop_cfg, 
     is a timeout."""
     from sasgen.domains.teleop import TeleopDomain
 
-    plain = SerialEvaluator(domain_cfg=teleop_cfg, isolation="none").evaluate(
+    plain = LocalEvaluator(domain_cfg=teleop_cfg, isolation="none").evaluate(
         SCENARIO[None], np.array([1]))[0]
     original, calls = TeleopDomain.simulate, []
 
@@ -62,13 +62,13 @@ def test_a_scenario_past_the_limit_gets_one_retry_with_a_longer_one(teleop_cfg, 
         return original(self, solution, seed=seed, record=record)
 
     monkeypatch.setattr(TeleopDomain, "simulate", slow_once)
-    ev = SerialEvaluator(domain_cfg=teleop_cfg, timeout_s=0.3, timeout_retry_factor=10,
+    ev = LocalEvaluator(domain_cfg=teleop_cfg, timeout_s=0.3, timeout_retry_factor=10,
                          isolation="none")
     got = ev.evaluate(SCENARIO[None], np.array([1]))[0]
     assert got.ok and got.info["timeout_retried"] and len(calls) == 2
     assert (got.objective, list(got.measures)) == (plain.objective, list(plain.measures))
     calls.clear()
-    ev = SerialEvaluator(domain_cfg=teleop_cfg, timeout_s=0.3, timeout_retry_factor=0,
+    ev = LocalEvaluator(domain_cfg=teleop_cfg, timeout_s=0.3, timeout_retry_factor=0,
                          isolation="none")
     got = ev.evaluate(SCENARIO[None], np.array([1]))[0]
     assert not got.ok and got.reason == "timeout: scenario ran past 0.3 s" and len(calls) == 1
@@ -84,7 +84,7 @@ def test_warm_up_runs_once_per_process_outside_the_limit(teleop_cfg, monkeypatch
     monkeypatch.setattr(worker, "_DOMAINS", {})
     monkeypatch.setattr(TeleopDomain, "warm_up", lambda self: (warmed.append(1),
                                                                time.sleep(0.5)))
-    ev = SerialEvaluator(domain_cfg=teleop_cfg, timeout_s=0.3, timeout_retry_factor=0,
+    ev = LocalEvaluator(domain_cfg=teleop_cfg, timeout_s=0.3, timeout_retry_factor=0,
                          isolation="none")
     first = ev.evaluate(SCENARIO[None], np.array([1]))[0]
     second = ev.evaluate(SCENARIO[None], np.array([2]))[0]
@@ -101,13 +101,13 @@ def test_a_failing_warm_up_names_the_domain(teleop_cfg, monkeypatch):
 
     monkeypatch.setattr(worker, "_DOMAINS", {})
     monkeypatch.setattr(TeleopDomain, "warm_up", broken)
-    ev = SerialEvaluator(domain_cfg=teleop_cfg, isolation="none")
+    ev = LocalEvaluator(domain_cfg=teleop_cfg, isolation="none")
     with pytest.raises(RuntimeError, match=r"teleop: warm_up\(\) failed: OSError\('no licence'\)"):
         ev.evaluate(SCENARIO[None], np.array([1]))
 
 
 def test_wrong_size_solution_is_a_clear_error(teleop_cfg):
-    ev = SerialEvaluator(domain_cfg=teleop_cfg)
+    ev = LocalEvaluator(domain_cfg=teleop_cfg)
     with pytest.raises(ValueError, match=r"shape \(9,\)"):
         ev.evaluate(np.zeros((1, 7)), np.array([0]))
     res = ev.evaluate(np.full((1, 9), np.nan), np.array([0]))
@@ -139,7 +139,7 @@ def test_dask_matches_local_and_survives_faults(tmp_path):
     cfg = compose_config(["domain=teleop"]).domain
     with DaskEvaluator(domain_cfg=cfg, n_workers=2, chunk_size=2, timeout_s=4.0) as ev:
         sols = np.tile(np.array([0.6, 0.05, 0.55, 0.0, 0, 0, 0, 0, 0]), (4, 1))
-        serial = SerialEvaluator(domain_cfg=cfg).evaluate(sols, np.arange(4))
+        serial = LocalEvaluator(domain_cfg=cfg).evaluate(sols, np.arange(4))
         seen: list[int] = []
         ev.progress = seen.append  # the run's progress bar: called as each chunk completes
         results = ev.evaluate(sols, np.arange(4))
@@ -187,7 +187,7 @@ def test_dask_segfault_fails_only_its_own_scenario():
     """
     cfg = compose_config(["domain=teleop"]).domain
     sols = _six_scenarios()
-    serial = SerialEvaluator(domain_cfg=cfg, isolation="none").evaluate(sols, np.arange(6))
+    serial = LocalEvaluator(domain_cfg=cfg, isolation="none").evaluate(sols, np.arange(6))
     timeout_s = max(20.0, 5 * _fresh_process_s(cfg, sols[:1]))
     with DaskEvaluator(domain_cfg=cfg, n_workers=2, chunk_size=3, timeout_s=timeout_s) as ev:
         # on every worker, also the ones started after a crash
@@ -203,7 +203,7 @@ def _fresh_process_s(domain_cfg, solutions) -> float:
     """Seconds a fresh evaluation process takes to start and evaluate ``solutions`` on this
     machine now (spawn, imports, domain): the calibration of the load-dependent limits."""
     t0 = time.perf_counter()
-    with SerialEvaluator(domain_cfg=domain_cfg, isolation="process") as ev:
+    with LocalEvaluator(domain_cfg=domain_cfg, isolation="process") as ev:
         assert all(r.ok for r in ev.evaluate(solutions, np.arange(len(solutions))))
     return time.perf_counter() - t0
 
@@ -224,8 +224,8 @@ def test_local_segfault_fails_only_its_own_scenario(teleop_cfg, workers):
     child processes too: every unfinished chunk is re-run), and the evaluator goes on
     evaluating in a fresh process."""
     sols = _six_scenarios()
-    inproc = SerialEvaluator(domain_cfg=teleop_cfg, isolation="none").evaluate(sols, np.arange(6))
-    with SerialEvaluator(domain_cfg=teleop_cfg, isolation="process", chunk_size=2,
+    inproc = LocalEvaluator(domain_cfg=teleop_cfg, isolation="none").evaluate(sols, np.arange(6))
+    with LocalEvaluator(domain_cfg=teleop_cfg, isolation="process", chunk_size=2,
                          workers=workers,
                          initializer=functools.partial(poison_teleop, "segfault", 0.6123)) as ev:
         results = ev.evaluate(sols, np.arange(6))
@@ -238,8 +238,8 @@ def test_local_segfault_fails_only_its_own_scenario(teleop_cfg, workers):
         healthy = np.delete(sols, 2, axis=0)
         again = ev.evaluate(healthy, np.arange(5))
         assert [r.objective for r in again] == [r.objective for r in
-                                                SerialEvaluator(domain_cfg=teleop_cfg,
-                                                                isolation="none").evaluate(
+                                                LocalEvaluator(domain_cfg=teleop_cfg,
+                                                               isolation="none").evaluate(
                                                     healthy, np.arange(5))]
         assert ev.crashes == 1
 
@@ -256,19 +256,19 @@ def test_local_workers_give_the_same_archive(tmp_path):
                                   _frame(two.algorithm.final_archive))
     cfg = compose_config(["domain=teleop"]).domain
     sols = _six_scenarios()
-    with SerialEvaluator(domain_cfg=cfg, chunk_size=2, workers=2) as ev:
+    with LocalEvaluator(domain_cfg=cfg, chunk_size=2, workers=2) as ev:
         seen: list[int] = []
         ev.progress = seen.append
         results = ev.evaluate(sols, np.arange(6))
     assert seen == [2, 2, 2]
-    inproc = SerialEvaluator(domain_cfg=cfg, isolation="none").evaluate(sols, np.arange(6))
+    inproc = LocalEvaluator(domain_cfg=cfg, isolation="none").evaluate(sols, np.arange(6))
     assert [r.objective for r in results] == [r.objective for r in inproc]
 
 
 def test_local_process_timeout_is_a_failure(teleop_cfg):
     """The per-scenario limit also holds in the child process; the batch's others are kept."""
     sols = _six_scenarios()[:4]
-    with SerialEvaluator(domain_cfg=teleop_cfg, timeout_s=0.5,
+    with LocalEvaluator(domain_cfg=teleop_cfg, timeout_s=0.5,
                          initializer=functools.partial(poison_teleop, "hang", 0.6123)) as ev:
         t0 = time.perf_counter()
         results = ev.evaluate(sols, np.arange(4))
@@ -282,14 +282,14 @@ def test_local_segfault_in_a_run_is_counted(tmp_path, monkeypatch):
     failures.csv and kept out of the archive, and the run finishes its budget."""
     import sasgen.eval.local as L
 
-    original = L.SerialEvaluator.__init__
+    original = L.LocalEvaluator.__init__
     band = (0.60, 0.015)  # goal-1 x in [0.600, 0.615]: 3 of the 30 scenarios of seed 3
 
     def init(self, **kw):
         kw.setdefault("initializer", functools.partial(poison_teleop, "segfault", *band))
         original(self, **kw)
 
-    monkeypatch.setattr(L.SerialEvaluator, "__init__", init)
+    monkeypatch.setattr(L.LocalEvaluator, "__init__", init)
     cfg = compose_config(["algo=random", "budget=30", "algo.batch_size=10", "seed=3",
                           "progress=false", "tracking.enabled=false"])
     result = run(cfg, output_dir=tmp_path / "run")

@@ -10,7 +10,8 @@ import pytest
 from report_support import ensure_experiment
 from scipy import stats
 
-from sasgen.report.config import ReplayConfig, ReportConfig, UsageError, parse_args
+from sasgen.inspect.config import ReplayConfig
+from sasgen.report.config import ReportConfig, UsageError, parse_args
 from sasgen.report.heatmaps import archive_grid
 from sasgen.report.runs import REPORT_TAG, Group, RunRecord, client_for, fetch_runs, group_runs
 from sasgen.report.stats import holm, interpolate_curve, mean_se, mean_se_curves, welch

@@ -154,19 +154,19 @@ def test_progress_bar_advances_per_evaluation_and_logs_above_it(monkeypatch):
 
 
 def test_chunked_local_evaluation_gives_the_batch_results():
-    from sasgen.eval.local import SerialEvaluator
+    from sasgen.eval.local import LocalEvaluator
 
     cfg = compose_config(["domain=teleop"]).domain
     rng = np.random.default_rng(0)
     sols = np.asarray(cfg.x0, dtype=np.float64) + rng.normal(0.0, 0.02, size=(5, len(cfg.x0)))
     seeds = np.arange(100, 105)
-    whole = SerialEvaluator(domain_cfg=cfg).evaluate(sols, seeds)
+    whole = LocalEvaluator(domain_cfg=cfg).evaluate(sols, seeds)
     seen: list[int] = []
-    chunked = SerialEvaluator(domain_cfg=cfg, chunk_size=2)
+    chunked = LocalEvaluator(domain_cfg=cfg, chunk_size=2)
     chunked.progress = seen.append  # the run's progress bar
     parts = chunked.evaluate(sols, seeds)
     assert seen == [2, 2, 1]
     assert [(r.ok, r.objective, tuple(r.measures)) for r in parts] == \
         [(r.ok, r.objective, tuple(r.measures)) for r in whole]
     with pytest.raises(ValueError, match="chunk_size"):
-        SerialEvaluator(domain_cfg=cfg, chunk_size=0)
+        LocalEvaluator(domain_cfg=cfg, chunk_size=0)

@@ -179,14 +179,14 @@ def test_eval_tracking_and_report_defaults_live_once():
     from sasgen.config import EvalConfig
     from sasgen.eval.dask import DaskEvaluator
 
-    conf = Path(__file__).resolve().parents[1] / "sasgen" / "conf"
+    conf = Path(__file__).resolve().parents[2] / "sasgen" / "conf"
     for name in ("local", "dask"):
         assert set(OmegaConf.load(conf / "eval" / f"{name}.yaml")) == {"kind"}
     assert "tracking" not in OmegaConf.load(conf / "config.yaml")
     # conf/report.yaml holds site settings only: none repeats its schema's default (the
     # paper's domain order is a setting, the schema's default is no preferred order).
-    from sasgen.inspect.explore import ExploreConfig
-    from sasgen.report.config import ReplayConfig, ReportConfig, SurrogateTableConfig
+    from sasgen.inspect.config import ExploreConfig, ReplayConfig
+    from sasgen.report.config import ReportConfig, SurrogateTableConfig
 
     schemas = {"report": ReportConfig, "surrogate_table": SurrogateTableConfig,
                "replay": ReplayConfig, "explore": ExploreConfig}
@@ -196,9 +196,9 @@ def test_eval_tracking_and_report_defaults_live_once():
         default = OmegaConf.structured(schema)
         for key, value in site[section].items():
             assert OmegaConf.to_container(default)[key] != value, f"{section}.{key}"
-    from sasgen.eval.local import SerialEvaluator
+    from sasgen.eval.local import LocalEvaluator
 
-    local = inspect.signature(SerialEvaluator).parameters
+    local = inspect.signature(LocalEvaluator).parameters
     for key in ("chunk_size", "timeout_s", "isolation"):
         assert local[key].default == getattr(EvalConfig, key), key
     params = inspect.signature(DaskEvaluator).parameters

@@ -21,7 +21,7 @@ from support import compose_config
 from sasgen.assembly import validate
 from sasgen.config import ConfigError
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 PROBES = [
     (["eval=dask", "eval.address=tcp://127.0.0.1:1"], "eval.address"),
@@ -70,7 +70,7 @@ def test_probe_fails_early_naming_its_key(overrides, key):
     assert f"invalid config: {key}:" in str(info.value)
 
 
-# (bad enum values: tests/test_config.py::test_bad_choices_fail_at_composition_naming_the_key;
+# (bad enum values: tests/config/test_config.py::test_bad_choices_fail_at_composition_naming_the_key;
 # the algo node is typed at validation: test_algorithm_settings_are_typed_by_the_algorithms_schema)
 @pytest.mark.parametrize("override", ["tracking.heatmap_every=-1", "domain.teleop.max_time=1",
                                       "eval.unknown_key=1"])

@@ -1,4 +1,4 @@
-"""Errors of surrogate predictions against true values (paper Table 1, App. B.1).
+"""Metrics of surrogate predictions against true values: their errors (paper Table 1, App. B.1).
 
 One computation for both of its users: the per-iteration ``surrogate/...`` metrics of SAS / DSAS
 (predictions of the scenarios about to be evaluated against their results) and the report's

@@ -25,8 +25,9 @@ from sasgen.domains.tabletop.animation import (
     scene_points,
 )
 from sasgen.domains.teleop import VIEW
+from sasgen.inspect.config import ReplayConfig
 from sasgen.inspect.replay import replay
-from sasgen.report.config import ReplayConfig, parse_args
+from sasgen.report.config import parse_args
 from sasgen.report.runs import client_for, download_artifact
 from sasgen.viz.figures import FIGURE_DPI
 

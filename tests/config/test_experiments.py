@@ -41,7 +41,7 @@ def _compose(overrides):
 
 def test_every_experiment_config_is_covered():
     # every paper study is covered; cpu_preset and fast are speed presets, not studies
-    # (tests/test_config.py composes fast)
+    # (tests/config/test_config.py composes fast)
     found = {p.stem for p in (ROOT / "sasgen" / "conf" / "experiment").glob("*.yaml")}
     assert found - {"cpu_preset", "fast"} == set(PAPER)
 

@@ -10,8 +10,9 @@ import pytest
 from PIL import Image
 from report_support import png_is_nontrivial
 
+from sasgen.inspect.config import ReplayConfig
 from sasgen.inspect.replay import main, pick_elite, replay
-from sasgen.report.config import ReplayConfig, UsageError, parse_args
+from sasgen.report.config import UsageError, parse_args
 from sasgen.report.runs import client_for, download_artifact
 
 SMALL_GIF = ["gif.frames=6", "gif.width=160", "gif.height=120", "gif.trail=5"]

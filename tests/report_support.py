@@ -1,4 +1,5 @@
-"""Helpers of the report tests (imported by name: pytest puts this folder on sys.path)."""
+"""Helpers of the report and inspect tests: tiny runs in a temporary MLflow store (importable
+from any test module: ``pythonpath = ["tests"]`` in pyproject)."""
 
 from __future__ import annotations
 
@@ -14,7 +15,7 @@ from sasgen.config import register_configs
 os.environ.setdefault("MLFLOW_SQLALCHEMYSTORE_POOLCLASS", "NullPool")
 os.environ.setdefault("MLFLOW_ENABLE_ARTIFACTS_PROGRESS_BAR", "false")
 
-CONF_DIR = str(Path(__file__).resolve().parents[2] / "sasgen" / "conf")
+CONF_DIR = str(Path(__file__).resolve().parents[1] / "sasgen" / "conf")
 register_configs()
 
 #: The report experiment: random and CMA-MAE on teleop, seeds 1 and 2, 40 evaluations.
