@@ -6,8 +6,9 @@ plain value checks; it imports no other sasgen package), the plugins and the ser
 ...), then this module, which alone knows how they fit together, then :mod:`sasgen.run`, which
 executes an :class:`Assembly`, and ``python -m sasgen``.
 
-Two steps, so that the command line rejects a bad config before the heavy imports (pyribs,
-torch, pybullet, mlflow):
+Two steps, so that the command line rejects a bad config before any work starts (the baselines
+validate without torch; looking up SAS / DSAS imports pyribs and torch, and building the domain
+imports its simulator):
 
 1. :func:`validate` checks every value in order, building the domain (its constructor checks
    its own settings) and looking up the algorithm class on the way; it returns them as a

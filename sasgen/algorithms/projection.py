@@ -72,7 +72,7 @@ def inner_iterations_of_run(cfg: Any) -> int:
 
     algo = algorithm_settings(cfg.algo)  # the schema's defaults where the config has none
     blocks = 1
-    for d in cfg.domain.get("downsample_dims") or [10, 10]:
+    for d in cfg.domain.downsample_dims:  # derived by validation where a YAML gives none
         blocks *= int(d)
     left = max(0, int(cfg.budget) - int(algo.initial_sols))
     return int(algo.inner_itrs) * -(-left // max(1, blocks))
