@@ -168,32 +168,33 @@ class SelfCollisionMonitor:
         if self.every_tick:
             self.queries += len(self.pair_names)
             return arm.self_collision()
-        q = list(arm.q.tolist())
+        q = arm.q_list  # the arm's list, replaced (never changed in place) when it moves
         last = self._q_last
         if last is not None:
-            acc, rmax = self._acc, self._rho_max
+            acc = self._acc
             inc = 0.0
-            for j in range(len(q)):
-                dq = abs(q[j] - last[j])
+            for j, (qj, lj, rj) in enumerate(zip(q, last, self._rho_max)):
+                dq = abs(qj - lj)
                 acc[j] += dq
-                inc += dq * rmax[j]
+                inc += dq * rj
             self._bound += inc
         self._q_last = q
         if self._bound < self._slack:
             return False  # no pair can have closed its gap
-        self._moved += self.rho @ np.asarray(self._acc)
+        # Per-pair update (about every other call). The array methods rather than the np.min /
+        # np.flatnonzero functions: the same reductions without their dispatch layers.
+        moved = self._moved
+        moved += self.rho @ np.asarray(self._acc)
         self._acc = [0.0] * len(q)
         self._bound = 0.0
-        due = np.flatnonzero(self._moved >= self._dist - MARGIN)
-        collided = False
-        if len(due):
-            collided = self._query(due)
-        self._slack = float(np.min(self._dist - self._moved)) - MARGIN
+        due = (moved >= self._dist - MARGIN).nonzero()[0]
+        collided = self._query(due) if len(due) else False
+        self._slack = float((self._dist - moved).min()) - MARGIN
         return collided
 
     def _query(self, due: np.ndarray) -> bool:
         arm = self.arm
-        arm.ee_pose()  # synchronises PyBullet's joint state with arm.q
+        arm.sync()  # PyBullet's joint state := arm.q
         if self._links is None:
             self._links = [(arm.link_index[a], arm.link_index[b]) for a, b in self.pair_names]
         body, cid = arm.body, arm.client._client

@@ -30,6 +30,20 @@ _chain = chain.from_iterable
 _dgesv = lapack.dgesv
 _dposv = lapack.dposv
 
+#: This process's id, renewed in a forked child. A :class:`MicoArm` compares it with the id of
+#: the process that opened its client on every query, to reconnect after a fork; reading a
+#: module global costs nothing, while ``os.getpid()`` is a system call (~1.5 µs on the
+#: project's VMs, two per collaboration tick).
+_process_id = os.getpid()
+
+
+def _renew_process_id() -> None:
+    global _process_id
+    _process_id = os.getpid()
+
+
+os.register_at_fork(after_in_child=_renew_process_id)
+
 __all__ = [
     "ARM_JOINT_NAMES",
     "BASE_POSITION",
@@ -304,7 +318,7 @@ class MicoArm:
 
     def close(self) -> None:
         """Disconnects this process's PyBullet client (a later use connects again)."""
-        if self._client is not None and self._pid == os.getpid():
+        if self._client is not None and self._pid == _process_id:
             close_client(self._client)
         self._client = None
 
@@ -327,7 +341,7 @@ class MicoArm:
     @property
     def client(self) -> Any:
         """The process-local PyBullet DIRECT ``BulletClient`` (created on first access)."""
-        if self._client is None or self._pid != os.getpid():
+        if self._client is None or self._pid != _process_id:
             self._connect()
         return self._client
 
@@ -348,7 +362,7 @@ class MicoArm:
             links[info[12].decode()] = j
             if info[2] != pybullet.JOINT_FIXED:
                 movable.append(j)
-        self._client, self._cid, self._body, self._pid = client, client._client, body, os.getpid()
+        self._client, self._cid, self._body, self._pid = client, client._client, body, _process_id
         self.joint_index = joints
         self.link_index = links
         self._arm_joints = [joints[n] for n in ARM_JOINT_NAMES]
@@ -377,7 +391,7 @@ class MicoArm:
         self._synced = False
 
     def _ensure(self) -> None:
-        if self._client is None or self._pid != os.getpid():
+        if self._client is None or self._pid != _process_id:
             self._connect()
 
     @property
@@ -393,6 +407,16 @@ class MicoArm:
         """Current arm configuration ``(6,)`` (a copy)."""
         return np.array(self._q)
 
+    @property
+    def q_list(self) -> list[float]:
+        """Current configuration as the arm's own list of floats, without a copy.
+
+        For per-tick readers (the self-collision schedule): the arm replaces this list when it
+        moves or teleports and never changes it in place, so a kept reference stays the
+        configuration of its time. Do not modify it.
+        """
+        return self._q
+
     def set_q(self, q: Sequence[float]) -> None:
         """Sets the arm configuration (a state write: no clipping, no motion)."""
         values = [float(v) for v in q]
@@ -405,8 +429,13 @@ class MicoArm:
         """Teleports the arm to ``q`` (collab resets and replanning flips, `docs/domains.md` §4.7)."""
         self.set_q(q)
 
+    def sync(self) -> None:
+        """Writes ``q`` into PyBullet's joint state if it changed since the last write (and
+        connects if needed); the queries of this class call it themselves."""
+        self._sync()
+
     def _sync(self) -> None:
-        if self._client is None or self._pid != os.getpid():
+        if self._client is None or self._pid != _process_id:
             self._connect()
         if not self._synced:
             pybullet.resetJointStatesMultiDof(
@@ -548,10 +577,12 @@ class MicoArm:
 
     def integrate(self, qdot: Sequence[float]) -> None:
         """``q ← clip(q + 0.025·q̇, qmin + 1e-8, qmax − 1e-8)`` (`docs/domains.md` §2.3 step 6)."""
-        self._q = [
-            min(max(q + DT * v, lo), hi)
-            for q, v, lo, hi in zip(self._q, qdot, self._lo_clip, self._hi_clip)
-        ]
+        out = []
+        for q, v, lo, hi in zip(self._q, qdot, self._lo_clip, self._hi_clip):
+            x = q + DT * v
+            x = lo if lo > x else x  # max(x, lo) and min(·, hi), spelt out (no calls)
+            out.append(hi if hi < x else x)
+        self._q = out
         self._synced = False
 
     def execute_twist(self, twist: Sequence[float]) -> TwistSolution:
