@@ -437,6 +437,12 @@ class GoalPredictor:
 
     Kept in log space; no temperature (β = 1), no minimum clip.
 
+    The step is a pure function of ``(log b, Q, V)``, so its last inputs and result are kept:
+    a step whose inputs equal the last step's returns that step's result without recomputing
+    it (the same floats). That is most steps of a collaboration episode: while the hand stands
+    still (waiting, working, resetting) Q and V repeat, and the clipped belief reaches a fixed
+    point (``log b`` out = ``log b`` in) after a few steps.
+
     Attributes:
         n_goals: Number of goals.
         log_probs: Current log-belief (list of floats).
@@ -447,6 +453,9 @@ class GoalPredictor:
             raise ValueError("n_goals must be >= 1")
         self.n_goals = n_goals
         self.log_probs: list[float] = []
+        # (log b, Q, V) of the last step as tuples, and its resulting (log b, b).
+        self._last: tuple[tuple[float, ...], ...] | None = None
+        self._last_out: tuple[tuple[float, ...], list[float]] | None = None
         self.reset()
 
     def reset(self) -> None:
@@ -469,6 +478,12 @@ class GoalPredictor:
         n = self.n_goals
         if len(q_values) != n or len(values) != n:
             raise ValueError(f"expected {n} Q-values and {n} values")
+        inputs = (tuple(self.log_probs), tuple(q_values), tuple(values))
+        if inputs == self._last:  # the last step again: its result (class docstring)
+            out_logs, out_probs = self._last_out
+            self.log_probs = list(out_logs)
+            self._probs = out_probs
+            return
         logs = [lp - (qv - v) for lp, qv, v in zip(self.log_probs, q_values, values)]
         top = max(logs)
         if top != top or any(x != x for x in logs):  # nan in Q or V: no update
@@ -485,6 +500,7 @@ class GoalPredictor:
             logs = [math.log(b) for b in probs]
         self.log_probs = logs
         self._probs = probs
+        self._last, self._last_out = inputs, (tuple(logs), probs)
 
 
 # ============================================================================== user (§2.7)

@@ -89,7 +89,7 @@ class CollabPolicy:
             self._human_rot_v.append(vals[k])
             self._human_rot_c.append(A.cost_rotation(thetas[k]))
         self._belief_key: tuple[float, ...] | None = None
-        self._belief_qv: tuple[list[float], list[float]] = ([], [])
+        self._belief_qv: tuple[tuple[float, ...], tuple[float, ...]] = ((), ())
         self._valid: dict[tuple[int, ...], list[list[int]]] = {}
         self._ee: tuple[Sequence[float], Sequence[float]] | None = None
         self._robot_eval: list[tuple[int, float, float]] | None = None
@@ -120,8 +120,8 @@ class CollabPolicy:
             d2 = math.sqrt((x2 - gx) ** 2 + (y2 - gy) ** 2 + (z2 - gz) ** 2)
             values.append(A.value_translation(d) + vr)
             q_values.append(A.cost_translation(d) + A.value_translation(d2) + cr + vr)
-        self._belief_key, self._belief_qv = key, (q_values, values)
-        self.predictor.update(q_values, values)
+        self._belief_key, self._belief_qv = key, (tuple(q_values), tuple(values))
+        self.predictor.update(*self._belief_qv)
 
     @property
     def probs(self) -> list[float]:
@@ -189,15 +189,14 @@ class CollabPolicy:
         probs = self.predictor.probs
         self._probs_used, self._mapping_used = probs, mapping
         total = sum(probs)
-        out = [0.0] * 6
+        out = _ZERO_TWIST
         for b, j in zip(probs, mapping):
             if j < 0:
                 continue
             a = self._action_of(j)  # only goals some F(i) maps to are evaluated
             w = b / total
-            for k in range(6):
-                out[k] += w * a[k]
-        return tuple(out)  # type: ignore[return-value]
+            out = tuple([o + w * ak for o, ak in zip(out, a)])  # out[k] += w·a[k]
+        return out  # type: ignore[return-value]
 
     def check_at_goal(self) -> int | None:
         """First goal the EE is at (1 cm, π/4), if it is F(argmax b) of the last action."""
