@@ -10,12 +10,13 @@ Pins the process to one CPU core and BLAS to one thread, then
 1. evaluates ``--n`` scenarios (``uniform``: :meth:`CollabDomain.sample_uniform`; ``cma``: the
    CMA-MAE start distribution x0 = 0, σ = 1, every scenario needs a real MIQP repair) and
    prints scenarios per second (wall and CPU), ticks per episode and µs per tick;
-2. re-runs a subset with timers and prints the split: MIQP repair and MDP value iteration
-   (the domain's ``profile_timers``), and, inside the episode, kinematics (FK, Jacobian,
+2. re-runs a subset with timers and prints the CPU-time split: MIQP repair and MDP value
+   iteration (CPU time of each call), and, inside the episode, kinematics (FK, Jacobian,
    twist → q̇), policy (belief, goal-to-go mapping, twist, state machines, bookkeeping, the
    hand's motion), human (MDP policy, arbitration) and self collision, measured by wrapping the
    episode's steps and the arm's methods from here (:class:`SplitTimer`: exclusive times, so a
-   step's time excludes the kinematics it calls), and the rest;
+   step's time excludes the kinematics it calls; calls preempted by other load are left out),
+   and the rest of the process's CPU time;
 3. times ``--repairs`` MIQP repairs of CMA-style random goal sets (the one-time SCIP
    initialisation of the first solve excluded) and prints the median and percentiles.
 """
@@ -45,6 +46,7 @@ from sasgen.domains import domain_settings  # noqa: E402
 from sasgen.domains.collab import CollabDomain  # noqa: E402
 from sasgen.domains.collab import episode as episode_mod  # noqa: E402
 from sasgen.domains.collab.collision import SelfCollisionMonitor  # noqa: E402
+from sasgen.domains.collab.mdp import HumanMDP  # noqa: E402
 from sasgen.domains.robot.kinematics import MicoArm  # noqa: E402
 from sasgen.domains.workspace import placement_regions  # noqa: E402
 from sasgen.repair import MIQPRepair  # noqa: E402
@@ -80,7 +82,16 @@ def solutions(domain: CollabDomain, sample: str, n: int, rng: np.random.Generato
 
 class SplitTimer:
     """Exclusive wall time of wrapped callables, by part: time spent in a wrapped callee is
-    charged to the callee's part only (a stack of running timers)."""
+    charged to the callee's part only (a stack of running timers).
+
+    A call whose exclusive time exceeds :attr:`PREEMPTED_S` is not counted (:attr:`dropped`):
+    no step of a tick takes that long, so the process was descheduled in it (other load on the
+    machine). On a loaded machine those few calls would otherwise dominate the sums; CPU-time
+    clocks cost a system call each (~3 µs here), too much for ~10 µs steps.
+    """
+
+    #: Longer exclusive times are preemptions, not work (the bounded solve takes ~0.1 ms).
+    PREEMPTED_S = 0.5e-3
 
     #: (owner, attribute, part): the episode's steps and the arm / monitor methods they call.
     TARGETS = [
@@ -92,9 +103,12 @@ class SplitTimer:
         (MicoArm, "execute_twist", "kinematics"),
         (SelfCollisionMonitor, "check", "self_collision"),
     ]
+    #: The two long steps before the episode, timed in CPU time.
+    CPU_TARGETS = [(MIQPRepair, "repair", "repair"), (HumanMDP, "__init__", "mdp")]
 
     def __init__(self) -> None:
         self.totals: dict[str, float] = {}
+        self.dropped = 0
         self._stack: list[list[float]] = []  # [start, time of timed callees]
 
     def _wrap(self, fn, part: str):
@@ -106,19 +120,37 @@ class SplitTimer:
             finally:
                 start, inner = self._stack.pop()
                 spent = time.perf_counter() - start
-                self.totals[part] = self.totals.get(part, 0.0) + spent - inner
+                if spent - inner < self.PREEMPTED_S:
+                    self.totals[part] = self.totals.get(part, 0.0) + spent - inner
+                else:
+                    self.dropped += 1
                 if self._stack:
                     self._stack[-1][1] += spent
+
+        return timed
+
+    def _wrap_cpu(self, fn, part: str):
+        """CPU time of a long call outside the episode (its system call is negligible there)."""
+
+        @functools.wraps(fn)
+        def timed(*args, **kwargs):
+            start = time.process_time()
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                self.totals[part] = self.totals.get(part, 0.0) + time.process_time() - start
 
         return timed
 
     @contextlib.contextmanager
     def installed(self) -> Iterator[SplitTimer]:
         """Wraps the targets for the duration of the block, then restores them."""
-        saved = [(owner, name, owner.__dict__[name]) for owner, name, _ in self.TARGETS]
+        targets = [(o, n, p, self._wrap) for o, n, p in self.TARGETS]
+        targets += [(o, n, p, self._wrap_cpu) for o, n, p in self.CPU_TARGETS]
+        saved = [(owner, name, owner.__dict__[name]) for owner, name, _, _ in targets]
         try:
-            for (owner, name, part), (_, _, fn) in zip(self.TARGETS, saved):
-                setattr(owner, name, self._wrap(fn, part))
+            for (owner, name, part, wrap), (_, _, fn) in zip(targets, saved):
+                setattr(owner, name, wrap(fn, part))
             yield self
         finally:
             for owner, name, fn in saved:
@@ -182,15 +214,17 @@ def main() -> None:
         )
 
     # 2. Time split.
-    domain.profile_timers = {}
     sub = sols[: args.profile_n]
     with SplitTimer().installed() as split:
-        wall0 = time.perf_counter()
+        cpu0 = time.process_time()
         for i, s in enumerate(sub):
             domain.evaluate(s, seed=i)
-        total = time.perf_counter() - wall0
-    timers, domain.profile_timers = {**domain.profile_timers, **split.totals}, None
-    print(f"\n[2] time split over {len(sub)} scenarios (wall, ms per scenario; timers included)")
+        total = time.process_time() - cpu0
+    timers = split.totals
+    print(
+        f"\n[2] time split over {len(sub)} scenarios (CPU ms per scenario, timers included; "
+        f"{split.dropped} preempted calls not counted)"
+    )
     parts = ["repair", "mdp", "kinematics", "policy", "human", "self_collision"]
     labels = {
         "repair": "MIQP repair",
