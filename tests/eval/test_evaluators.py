@@ -83,8 +83,10 @@ def test_warm_up_runs_once_per_process_outside_the_limit(teleop_cfg, monkeypatch
     warmed = []
     monkeypatch.setattr(worker, "_DOMAINS", {})
     monkeypatch.setattr(TeleopDomain, "warm_up", lambda self: (warmed.append(1),
-                                                               time.sleep(0.5)))
-    ev = LocalEvaluator(domain_cfg=teleop_cfg, timeout_s=0.3, timeout_retry_factor=0,
+                                                               time.sleep(2.5)))
+    # a limit far above a scenario's time (12 ms quiet, 0.3 s seen under load 10), below the
+    # warm-up's
+    ev = LocalEvaluator(domain_cfg=teleop_cfg, timeout_s=2.0, timeout_retry_factor=0,
                          isolation="none")
     first = ev.evaluate(SCENARIO[None], np.array([1]))[0]
     second = ev.evaluate(SCENARIO[None], np.array([2]))[0]
