@@ -47,7 +47,7 @@ from sasgen.report.surrogate_eval import (
     predict_batched,
     prediction_errors,
 )
-from sasgen.report.tables import surrogate_markdown
+from sasgen.report.tables import surrogate_columns, surrogate_markdown
 
 __all__ = ["SurrogateTableOutcome", "aggregate_pairs", "build_surrogate_table", "cross_evaluate",
            "main"]
@@ -133,7 +133,7 @@ def aggregate_pairs(pairs: pd.DataFrame, measure_names: dict[str, Sequence[str]]
     """Mean ± SE over the pairs of each (domain, label), in the columns of the Table 1 markdown."""
     rows = []
     for (domain, label), sub in pairs.groupby(["domain", "label"], sort=False):
-        names = list(measure_names.get(domain, ()))[:2]
+        names = list(measure_names.get(domain, ()))
         row: dict[str, object] = {"domain": domain, "algo": sub["algo"].iloc[0], "label": label,
                                   "n": len(sub),
                                   "n_runs": len(set(sub["test_run"]) | set(sub["model_run"]))}
@@ -145,11 +145,8 @@ def aggregate_pairs(pairs: pd.DataFrame, measure_names: dict[str, Sequence[str]]
         row["cell_hit_mean"], row["cell_hit_se"], _ = mean_se(sub["cell_hit"])
         row["manhattan_mean"], row["manhattan_se"], _ = mean_se(sub["cell_manhattan"])
         rows.append(row)
-    cols = ["domain", "algo", "label", "n", "n_runs", "mae_objective_mean", "mae_objective_se",
-            "measure_1", "mae_measure_1_mean", "mae_measure_1_se", "measure_2",
-            "mae_measure_2_mean", "mae_measure_2_se", "cell_hit_mean", "cell_hit_se",
-            "manhattan_mean", "manhattan_se"]
-    return pd.DataFrame(rows, columns=cols)
+    return pd.DataFrame(rows, columns=surrogate_columns(["domain", "algo", "label", "n", "n_runs"],
+                                                        rows))
 
 
 def build_surrogate_table(

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import re
 from collections.abc import Mapping, Sequence
 
 import numpy as np
@@ -29,6 +30,7 @@ __all__ = [
     "qd_table",
     "significance_markdown",
     "significance_table",
+    "surrogate_columns",
     "surrogate_markdown",
 ]
 
@@ -307,7 +309,7 @@ def logged_surrogate_table(
                                   "n": len(runs)}
         m, se, _ = mean_se(sub.values("surrogate/mae_objective"))
         row["mae_objective_mean"], row["mae_objective_se"] = m, se
-        for i, name in enumerate(_measure_names(g, measure_names or {})[:2], start=1):
+        for i, name in enumerate(_measure_names(g, measure_names or {}), start=1):
             m, se, _ = mean_se(sub.values(f"surrogate/mae_{name}"))
             row[f"measure_{i}"] = name
             row[f"mae_measure_{i}_mean"], row[f"mae_measure_{i}_se"] = m, se
@@ -316,11 +318,23 @@ def logged_surrogate_table(
             m, se, _ = mean_se(sub.values(key))
             row[f"{col}_mean"], row[f"{col}_se"] = m, se
         rows.append(row)
-    cols = ["domain", "algo", "label", "n", "mae_objective_mean", "mae_objective_se",
-            "measure_1", "mae_measure_1_mean", "mae_measure_1_se", "measure_2",
-            "mae_measure_2_mean", "mae_measure_2_se", "cell_hit_mean", "cell_hit_se",
-            "manhattan_mean", "manhattan_se"]
-    return pd.DataFrame(rows, columns=cols)
+    return pd.DataFrame(rows, columns=surrogate_columns(["domain", "algo", "label", "n"], rows))
+
+
+def surrogate_columns(lead: Sequence[str], rows: Sequence[Mapping[str, object]]) -> list[str]:
+    """The columns of a surrogate error table: ``lead``, the objective's MAE, one
+    ``measure_<i>`` name and its MAE per measure (as many as the row of most measures has; the
+    paper's two for a table without rows), then the cell hit and Manhattan distance."""
+    count = max((sum(1 for k in r if str(k).startswith("measure_")) for r in rows), default=2)
+    measures = [c for i in range(1, count + 1)
+                for c in (f"measure_{i}", f"mae_measure_{i}_mean", f"mae_measure_{i}_se")]
+    return [*lead, "mae_objective_mean", "mae_objective_se", *measures, "cell_hit_mean",
+            "cell_hit_se", "manhattan_mean", "manhattan_se"]
+
+
+def _measure_count(df: pd.DataFrame) -> int:
+    """The ``measure_<i>`` columns of a surrogate error table."""
+    return sum(1 for c in df.columns if re.fullmatch(r"measure_\d+", str(c)))
 
 
 def surrogate_markdown(df: pd.DataFrame, *, title: str, note: str) -> str:
@@ -328,19 +342,19 @@ def surrogate_markdown(df: pd.DataFrame, *, title: str, note: str) -> str:
     def ms(r: pd.Series, prefix: str, digits: int = 4) -> str:
         return fmt_mean_se(float(r[f"{prefix}_mean"]), float(r[f"{prefix}_se"]), digits)
 
+    count = _measure_count(df)
     rows = []
     for _, r in df.iterrows():
         rows.append([
             domain_of(r["domain"]), label_of(r["label"]), int(r["n"]),
             ms(r, "mae_objective", 3),
-            f"{r['measure_1']}: {ms(r, 'mae_measure_1')}" if isinstance(r["measure_1"], str)
-            else "–",
-            f"{r['measure_2']}: {ms(r, 'mae_measure_2')}" if isinstance(r["measure_2"], str)
-            else "–",
+            *(f"{r[f'measure_{i}']}: {ms(r, f'mae_measure_{i}')}"
+              if isinstance(r[f"measure_{i}"], str) else "–" for i in range(1, count + 1)),
             ms(r, "cell_hit", 3), ms(r, "manhattan", 2),
         ])
-    body = markdown_table(["Domain", "Algorithm", "n", "objective MAE (s)", "measure 1 MAE",
-                           "measure 2 MAE", "cell hit", "Manhattan distance"], rows)
+    body = markdown_table(["Domain", "Algorithm", "n", "objective MAE (s)",
+                           *(f"measure {i} MAE" for i in range(1, count + 1)), "cell hit",
+                           "Manhattan distance"], rows)
     if df.empty:
         body = "(no run with a surrogate)\n"
     return f"# {title}\n\n{note}\n\n{body}"

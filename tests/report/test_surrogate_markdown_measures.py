@@ -85,3 +85,41 @@ def test_metric_names_stand_in_for_the_domain_facts():
     """Without the domain's names, the logged ``surrogate/mae_<measure>`` keys name them."""
     df = logged_surrogate_table([_group("teleop", TELEOP)])
     assert surrogate_markdown(df, title="T", note="N") == f"# T\n\nN\n\n{HEADER_2}{ROW_2}"
+
+
+ROW_3 = ("| threemeasuredomain | SAS | 2 | 0.600 ± 0.100 | length: 0.2000 ± 0.1000 | "
+         "mean_x: 0.3000 ± 0.1000 | mean_y: 0.4000 ± 0.1000 | 0.375 ± 0.125 | 2.50 ± 0.50 |\n")
+HEADER_3 = ("| Domain | Algorithm | n | objective MAE (s) | measure 1 MAE | measure 2 MAE | "
+            "measure 3 MAE | cell hit | Manhattan distance |\n"
+            "|---|---|---|---|---|---|---|---|---|\n")
+
+
+@pytest.mark.parametrize("table", ["logged", "cross-run"])
+def test_three_measures_get_three_columns(table):
+    names = {"threemeasuredomain": THREE}
+    if table == "logged":
+        df = logged_surrogate_table([_group("threemeasuredomain", THREE)], measure_names=names)
+    else:
+        df = aggregate_pairs(_pairs("threemeasuredomain", THREE), names)
+    assert surrogate_markdown(df, title="T", note="N") == f"# T\n\nN\n\n{HEADER_3}{ROW_3}"
+    assert list(df["measure_3"]) == ["mean_y"]
+    assert df["mae_measure_3_mean"].iloc[0] == pytest.approx(0.4)
+    assert list(df.columns[-4:]) == ["cell_hit_mean", "cell_hit_se", "manhattan_mean",
+                                     "manhattan_se"]
+
+
+def test_domains_of_two_and_three_measures_share_a_table():
+    """The columns follow the domain of most measures; the others' cells show a dash."""
+    groups = [_group("teleop", TELEOP), _group("threemeasuredomain", THREE)]
+    df = logged_surrogate_table(groups, measure_names={"teleop": TELEOP,
+                                                       "threemeasuredomain": THREE})
+    text = surrogate_markdown(df, title="T", note="N")
+    assert text == (f"# T\n\nN\n\n{HEADER_3}" + ROW_2.replace(" | 0.375", " | – | 0.375")
+                    + ROW_3)
+
+
+def test_one_measure_gets_one_column():
+    df = logged_surrogate_table([_group("onemeasuredomain", ("length",))])
+    text = surrogate_markdown(df, title="T", note="N")
+    assert "| measure 1 MAE | cell hit |" in text and "measure 2" not in text
+    assert "| length: 0.2000 ± 0.1000 | 0.375 ± 0.125 |" in text
