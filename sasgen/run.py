@@ -160,11 +160,8 @@ def _write_artifacts(algo: SearchAlgorithm, cfg: DictConfig, output_dir: Path) -
         objective_name=domain.objective.axis_label,
         vmin=lo, vmax=hi,
     )
-    if path is not None:  # None: an archive of 3+ measures has no heatmap
-        out.append((Path(path), "heatmaps"))
-    else:
-        log.info("no final-archive heatmap: the archive has %d measures (a heatmap shows 2)",
-                 algo.final_archive.measure_dim)
+    # 1 or 2 measures: pyribs' heatmap; 3+: the grid of 2-D max-projections
+    out.append((Path(path), "heatmaps"))
     path = output_dir / "failures.csv"
     with open(path, "w", newline="") as f:
         w = csv.writer(f)

@@ -115,16 +115,13 @@ class ReportOutcome:
 
 def heatmap_panels(client, groups: Sequence[Group], infos: dict[str, DomainInfo], *,
                    how: str = "first_seed") -> list[ArchivePanel]:
-    """Downloads the final archive of each group's chosen run."""
+    """Downloads the final archive of each group's chosen run (any number of measures: 1 or 2
+    draw as heatmaps, 3+ as grids of max-projections, :func:`plot_heatmap_grid`)."""
     panels = []
     with tempfile.TemporaryDirectory(prefix="sasgen-report-") as tmp:
         for k, g in enumerate(groups):
             run = heatmap_run_of(g, how)
             info = infos[g.domain]
-            if len(info.dims) != 2:
-                log.warning("skipping heatmap of %s/%s: %d-D archive", g.domain, g.label,
-                            len(info.dims))
-                continue
             try:
                 path = download_artifact(client, run.run_id, "archive/final_archive.parquet",
                                          Path(tmp) / str(k))
@@ -135,7 +132,7 @@ def heatmap_panels(client, groups: Sequence[Group], infos: dict[str, DomainInfo]
                 domain=g.domain, label=g.label, archive=pd.read_parquet(path),
                 dims=tuple(info.dims), ranges=tuple(info.ranges),
                 objective_range=info.objective_range,
-                measure_names=tuple((info.measure_labels or info.measure_names)[:2]),
+                measure_names=tuple(info.measure_labels or info.measure_names),
                 objective_label=info.objective_label,
                 caption=f"seed {run.seed}, QD {run.final('archive/qd_score'):.1f}, "
                         f"run {run.run_id[:8]}"))

@@ -1,5 +1,9 @@
 """Grids of final-archive heatmaps (paper Fig. 8-9): algorithms x domains, one colour scale per domain.
 
+A domain of one or two measures gets pyribs' heatmap per run; one of three or more gets the
+lower-triangular grid of its 2-D max-projections (:func:`sasgen.viz.heatmap.draw_projections`),
+so that a grid holding such a domain draws each (algorithm, domain) cell as a sub-figure.
+
 The archives are read from the runs' ``archive/final_archive.parquet`` artifacts (pyribs
 ``ArchiveDataFrame``: the flat cell ``index`` and the ``objective`` of every elite); a cell's grid
 position is ``numpy.unravel_index(index, dims)`` as in pyribs' ``GridArchive.int_to_grid_index``.
@@ -20,6 +24,7 @@ import pandas as pd
 from sasgen.report.runs import Group
 from sasgen.report.tables import domain_of, label_of
 from sasgen.viz.figures import new_figure, save_figure
+from sasgen.viz.heatmap import draw_projections
 
 __all__ = ["ArchivePanel", "archive_grid", "empty_grid_archive", "heatmap_run_of",
            "plot_heatmap_grid"]
@@ -36,7 +41,7 @@ class ArchivePanel:
         dims: Final-archive cells per measure.
         ranges: ``(low, high)`` per measure.
         objective_range: The domain's objective range.
-        measure_names: Axis labels.
+        measure_names: Axis labels, one per measure.
         caption: Text under the title (run, seed, QD-score).
         objective_label: Colour-bar label: the objective and its unit.
     """
@@ -44,10 +49,10 @@ class ArchivePanel:
     domain: str
     label: str
     archive: pd.DataFrame
-    dims: tuple[int, int]
-    ranges: tuple[tuple[float, float], tuple[float, float]]
+    dims: tuple[int, ...]
+    ranges: tuple[tuple[float, float], ...]
     objective_range: tuple[float, float]
-    measure_names: tuple[str, str]
+    measure_names: tuple[str, ...]
     caption: str = ""
     objective_label: str = "objective"
 
@@ -93,7 +98,9 @@ def plot_heatmap_grid(
 
     Each panel is drawn by pyribs' ``grid_archive_heatmap`` (as the run heatmaps are) from the
     archived data frame; each column has one colour bar labelled with the domain's objective and
-    unit (``ArchivePanel.objective_label``).
+    unit (``ArchivePanel.objective_label``). When a panel's archive has 3+ measures, every cell
+    is a sub-figure with its own colour bar (on its column's scale): the grid of max-projections
+    for such an archive, the heatmap for the others (:func:`_plot_subfigures`).
 
     Args:
         panels: The archives (missing (label, domain) pairs stay blank).
@@ -106,14 +113,15 @@ def plot_heatmap_grid(
     Raises:
         ValueError: On an unknown ``scale`` or no panels.
     """
-    from ribs.archives import ArchiveDataFrame
-    from ribs.visualize import grid_archive_heatmap
-
     if not panels:
         raise ValueError("no heatmap panels to draw")
     domains = list(dict.fromkeys(p.domain for p in panels))
     labels = list(dict.fromkeys(p.label for p in panels))
-    fig = new_figure(figsize=(4.2 * len(domains), 3.0 * len(labels) + 0.9),
+    if any(len(p.dims) > 2 for p in panels):
+        return _plot_subfigures(panels, domains, labels, path, scale=scale, title=title,
+                                cmap=cmap)
+    row_h = 3.0 if any(len(p.dims) == 2 for p in panels) else 1.8  # 1-D: a strip per run
+    fig = new_figure(figsize=(4.2 * len(domains), row_h * len(labels) + 0.9),
                      layout="constrained")
     axes = fig.subplots(len(labels), len(domains), squeeze=False)
     for c, domain in enumerate(domains):
@@ -126,16 +134,9 @@ def plot_heatmap_grid(
             if not hit:
                 ax.set_axis_off()
                 continue
-            p = hit[0]
-            ax.set_facecolor("#f2f2f2")
-            grid_archive_heatmap(empty_grid_archive(p.dims, p.ranges), ax=ax,
-                                 df=ArchiveDataFrame(p.archive[["index", "objective"]]),
-                                 cmap=cmap, vmin=vmin, vmax=vmax, aspect="auto", cbar=None)
-            mesh = ax.collections[-1]
-            ax.set_title(f"{label_of(label)} — {domain_of(domain)}\n{p.caption}", fontsize=8)
-            ax.set_xlabel(p.measure_names[0], fontsize=8)
-            ax.set_ylabel(p.measure_names[1], fontsize=8)
-            ax.tick_params(labelsize=7)
+            mesh = _draw_heatmap(ax, hit[0], vmin=vmin, vmax=vmax, cmap=cmap)
+            ax.set_title(f"{label_of(label)} — {domain_of(domain)}\n{hit[0].caption}",
+                         fontsize=8)
         if mesh is not None:
             cb = fig.colorbar(mesh, ax=list(axes[:, c]), location="bottom", shrink=0.8,
                               aspect=30, pad=0.02)
@@ -143,6 +144,58 @@ def plot_heatmap_grid(
             cb.ax.tick_params(labelsize=7)
     if title:
         fig.suptitle("\n".join(textwrap.wrap(title, max(40, 50 * len(domains)))), fontsize=11)
+    return save_figure(fig, path)
+
+
+def _draw_heatmap(ax, p: ArchivePanel, *, vmin: float, vmax: float, cmap: str):
+    """pyribs' heatmap of a 1-D or 2-D panel on ``ax``; returns its mesh (for a colour bar)."""
+    from ribs.archives import ArchiveDataFrame
+    from ribs.visualize import grid_archive_heatmap
+
+    ax.set_facecolor("#f2f2f2")
+    grid_archive_heatmap(empty_grid_archive(p.dims, p.ranges), ax=ax,
+                         df=ArchiveDataFrame(p.archive[["index", "objective"]]),
+                         cmap=cmap, vmin=vmin, vmax=vmax, aspect="auto", cbar=None)
+    mesh = ax.collections[-1]
+    ax.set_xlabel(p.measure_names[0], fontsize=8)
+    if len(p.dims) == 2:
+        ax.set_ylabel(p.measure_names[1], fontsize=8)
+    ax.tick_params(labelsize=7)
+    return mesh
+
+
+def _plot_subfigures(panels: Sequence[ArchivePanel], domains: list[str], labels: list[str],
+                     path: str | os.PathLike, *, scale: str, title: str, cmap: str) -> Path:
+    """:func:`plot_heatmap_grid` when an archive has 3+ measures: one sub-figure per (label,
+    domain) cell, the max-projections of such an archive, the heatmap of the others."""
+    n = max(len(p.dims) for p in panels)
+    cell_w, cell_h = 2.4 * (n - 1) + 1.4, 2.2 * (n - 1) + 1.0
+    fig = new_figure(figsize=(cell_w * len(domains), cell_h * len(labels) + 0.6),
+                     layout="constrained")
+    subs = fig.subfigures(len(labels), len(domains), squeeze=False)
+    for c, domain in enumerate(domains):
+        col = [p for p in panels if p.domain == domain]
+        vmin, vmax = _scale(col, scale)
+        for r, label in enumerate(labels):
+            sub = subs[r, c]
+            hit = [p for p in col if p.label == label]
+            if not hit:
+                continue
+            p = hit[0]
+            sub.suptitle(f"{label_of(label)} — {domain_of(domain)}\n{p.caption}", fontsize=8)
+            if len(p.dims) > 2:
+                draw_projections(sub, archive_grid(p.archive, p.dims), p.ranges,
+                                 measure_names=p.measure_names, objective_name=p.objective_label,
+                                 vmin=vmin, vmax=vmax, cmap=cmap, fontsize=8)
+                continue
+            ax = sub.add_subplot()
+            mesh = _draw_heatmap(ax, p, vmin=vmin, vmax=vmax, cmap=cmap)
+            cb = sub.colorbar(mesh, ax=ax, location="bottom", shrink=0.8, aspect=30, pad=0.02)
+            cb.set_label(p.objective_label, fontsize=8)
+            cb.ax.tick_params(labelsize=7)
+    if title:
+        fig.suptitle("\n".join(textwrap.wrap(title, max(40, 40 * n * len(domains)))),
+                     fontsize=11)
     return save_figure(fig, path)
 
 

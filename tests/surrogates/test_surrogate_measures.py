@@ -259,8 +259,8 @@ def _run(tmp_path, monkeypatch, cls, overrides):
     from sasgen.run import run
     from sasgen.tracking import MemorySink
 
-    # The end-of-run heatmap (pyribs' grid_archive_heatmap) draws 2-D archives only; the
-    # search itself is what this test checks.
+    # The search itself is what this test checks; the end-of-run heatmap of these archives
+    # (3+ measures: the grid of max-projections) has its own, test_measure_heatmaps.py.
     monkeypatch.setattr(sasgen.viz, "save_archive_heatmap",
                         lambda archive, path, **kwargs: str(path))
     cfg = compose_config(TINY + overrides)
