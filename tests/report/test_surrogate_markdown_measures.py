@@ -17,6 +17,16 @@ from sasgen.report.surrogate_table import aggregate_pairs
 from sasgen.report.tables import logged_surrogate_table, surrogate_markdown
 
 TELEOP = ("goal_distance", "variation")
+
+
+@pytest.fixture(autouse=True)
+def _plain_domain_names(monkeypatch):
+    """The tables title a domain by the label its runs logged (``DOMAIN_LABELS``, filled by
+    whatever report test fetched runs before): plain names here."""
+    import sasgen.report.tables
+
+    monkeypatch.setattr(sasgen.report.tables, "DOMAIN_LABELS", {})
+
 THREE = ("length", "mean_x", "mean_y")
 
 #: Final logged metrics of two seeds (measure MAEs by measure name).
