@@ -6,6 +6,8 @@ region geometry; the domains' regions are in :mod:`sasgen.domains.workspace`.
 
 from sasgen.repair.miqp import (
     DEFAULT_HALF_SIZE,
+    DEFAULT_NODE_LIMIT,
+    DEFAULT_SAFETY_TIME_LIMIT_S,
     GLOBAL_BOUNDS,
     MIQPRepair,
     RepairResult,
@@ -16,6 +18,8 @@ from sasgen.repair.regions import Rect, RegionSet
 
 __all__ = [
     "DEFAULT_HALF_SIZE",
+    "DEFAULT_NODE_LIMIT",
+    "DEFAULT_SAFETY_TIME_LIMIT_S",
     "GLOBAL_BOUNDS",
     "MIQPRepair",
     "RepairResult",

@@ -34,6 +34,15 @@ Speed: SCIP heuristics and separators are switched off and presolving is off (3 
 regions: median ≈ 5 ms per solve, see ``benchmarks/collab_throughput.py``); the very first solve
 in a process pays SCIP's one-time initialisation (~0.4 s). Inputs that are already valid are
 returned unchanged at zero cost without calling SCIP.
+
+Limits (`docs/deviations.md` §15): the reference stops SCIP after 2 s of wall time and uses its
+incumbent, so a loaded machine returns other goals. Here the work limit is SCIP's node count
+(``node_limit``, ``limits/nodes``), which a single-threaded SCIP with fixed parameters and seed
+reaches at the same point of the same search on every machine and under any load; the wall-clock
+limit (``time_limit_s``) is only a safety net whose hit is a failed repair, never a result.
+Nothing else in these settings reads the clock: heuristics (some of which are timed) are off,
+presolving is off and with it restarts (``presolving/maxrestarts`` = 0, so ``limits/nodes``
+counts the nodes of the one run), and there is no concurrent or multi-threaded solve.
 """
 
 from __future__ import annotations
@@ -51,6 +60,8 @@ from sasgen.repair.regions import Rect, RegionSet
 
 __all__ = [
     "DEFAULT_HALF_SIZE",
+    "DEFAULT_NODE_LIMIT",
+    "DEFAULT_SAFETY_TIME_LIMIT_S",
     "GLOBAL_BOUNDS",
     "RepairResult",
     "MIQPRepair",
@@ -62,6 +73,10 @@ __all__ = [
 DEFAULT_HALF_SIZE: float = 0.025 + 1e-6
 #: Global bounding rectangle of the MIQP variables (§4.2).
 GLOBAL_BOUNDS: Rect = Rect(xmin=-1.0, xmax=1.0, ymin=-1.0, ymax=1.0)
+#: Default SCIP node limit per solve (``domain.repair.node_limit``, `docs/deviations.md` §15).
+DEFAULT_NODE_LIMIT: int = 10_000
+#: Default wall-clock safety limit per solve (``domain.repair.safety_time_limit_s``).
+DEFAULT_SAFETY_TIME_LIMIT_S: float = 30.0
 
 # Separating directions of a pair (i, j): i left of j, i right of j, i below j, i above j.
 _DIRECTIONS = ("lt", "rt", "dn", "up")
@@ -78,12 +93,20 @@ class RepairResult:
         cost: Σ_i ‖p_i − p'_i‖² of the returned positions (NaN when not ok).
         regions: Index of the region each object ended in (n,) (-1 when not ok).
         status: ``"valid_input"`` (no solve needed), or SCIP's status (``"optimal"``,
-            ``"timelimit"``, ``"infeasible"``, ...), or ``"error"`` / ``"invalid_input"``.
+            ``"nodelimit"``, ``"timelimit"``, ``"infeasible"``, ...), or ``"error"`` /
+            ``"invalid_input"``.
         solve_time_s: Wall-clock time of the repair (model update, solve, polish).
         reason: Why the repair failed ("" when ok).
-        time_limit_hit: A feasible but possibly suboptimal solution found at the time limit.
+        time_limit_hit: SCIP stopped at the wall-clock safety limit; always a failure (``ok``
+            False), since where a wall-clock limit stops the search depends on the machine's
+            load (`docs/deviations.md` §15).
+        node_limit_hit: SCIP stopped at the node limit with a feasible, possibly suboptimal
+            solution (``ok`` True, ``status == "nodelimit"``); deterministic.
         solver_objective: SCIP's objective value (NaN when SCIP was not called or found none).
         polished: Positions come from the exact projection for SCIP's combinatorial choice.
+        nodes: SCIP's branch-and-bound nodes of the solve (``getNNodes``; 0 without a solve).
+        lp_iterations: SCIP's LP iterations of the solve (0 without a solve).
+        solver_time_s: SCIP's own solving time (``getSolvingTime``; 0 without a solve).
     """
 
     ok: bool
@@ -94,8 +117,12 @@ class RepairResult:
     solve_time_s: float
     reason: str = ""
     time_limit_hit: bool = False
+    node_limit_hit: bool = False
     solver_objective: float = math.nan
     polished: bool = False
+    nodes: int = 0
+    lp_iterations: int = 0
+    solver_time_s: float = 0.0
 
     def as_info(self, prefix: str = "repair_") -> dict[str, Any]:
         """Scalars for logging / ``ScenarioResult.info``."""
@@ -105,6 +132,8 @@ class RepairResult:
             f"{prefix}time_s": self.solve_time_s,
             f"{prefix}cost": self.cost,
             f"{prefix}time_limit_hit": self.time_limit_hit,
+            f"{prefix}node_limit_hit": self.node_limit_hit,
+            f"{prefix}nodes": self.nodes,
             f"{prefix}reason": self.reason,
         }
 
@@ -327,8 +356,14 @@ class MIQPRepair:
             :func:`~sasgen.domains.workspace.placement_regions`).
         half_size: Half side of every object square (scalar or one per object).
         bounds: Global bounding rectangle of the centres (shrunk by the half size).
-        time_limit_s: SCIP time limit per solve; a feasible solution at the limit is returned
-            with ``time_limit_hit=True``.
+        time_limit_s: Wall-clock safety limit per solve (SCIP ``limits/time``). Hitting it is a
+            failed repair (``time_limit_hit=True``, ``ok=False``), never a result: where a
+            wall-clock limit stops the search depends on the machine's load. Meant to be far
+            above what ``node_limit`` allows (`docs/deviations.md` §15).
+        node_limit: Deterministic work limit per solve (SCIP ``limits/nodes``; ``None``: none).
+            At the limit the best feasible solution is returned (``status="nodelimit"``,
+            ``node_limit_hit=True``); without one the repair fails. The same input gives the
+            same result whatever the load.
         seed: SCIP ``randomization/randomseedshift`` (determinism).
         formulation: ``"compact"`` (default) or ``"paper"`` (keeps the side indicators of eqs.
             3-7); both have the same optimum.
@@ -342,7 +377,8 @@ class MIQPRepair:
         regions: RegionSet,
         half_size: float | Sequence[float] = DEFAULT_HALF_SIZE,
         bounds: Rect = GLOBAL_BOUNDS,
-        time_limit_s: float = 2.0,
+        time_limit_s: float = DEFAULT_SAFETY_TIME_LIMIT_S,
+        node_limit: int | None = DEFAULT_NODE_LIMIT,
         seed: int = 0,
         formulation: Literal["compact", "paper"] = "compact",
         skip_valid: bool = True,
@@ -354,6 +390,19 @@ class MIQPRepair:
         self.half_size = half_size
         self.bounds = bounds
         self.time_limit_s = float(time_limit_s)
+        if not self.time_limit_s > 0:
+            raise ValueError(f"time_limit_s must be > 0, got {time_limit_s}")
+        if node_limit is not None:
+            if (
+                isinstance(node_limit, bool)
+                or not isinstance(node_limit, (int, np.integer))
+                or node_limit < 1
+            ):
+                raise ValueError(
+                    f"node_limit must be a positive integer or None, got {node_limit!r}"
+                )
+            node_limit = int(node_limit)
+        self.node_limit = node_limit
         self.seed = int(seed)
         self.formulation = formulation
         self.skip_valid = skip_valid
@@ -373,13 +422,15 @@ class MIQPRepair:
         *,
         allowed: np.ndarray | None = None,
         time_limit_s: float | None = None,
+        node_limit: int | None = None,
     ) -> RepairResult:
         """Repairs one configuration; never raises for infeasible or failed solves.
 
         Args:
             points: Raw object centres (n, 2).
             allowed: Allowed-region mask (n, R) or (R,) (default: every region allowed).
-            time_limit_s: Overrides the instance's time limit for this solve.
+            time_limit_s: Overrides the instance's safety time limit for this solve.
+            node_limit: Overrides the instance's node limit for this solve.
 
         Returns:
             A :class:`RepairResult`.
@@ -387,6 +438,8 @@ class MIQPRepair:
         start = time.perf_counter()
         p = np.array(points, dtype=np.float64).reshape(-1, 2)
         n = len(p)
+
+        stats = (0, 0, 0.0)  # SCIP's nodes, LP iterations, solving time
 
         def fail(status: str, reason: str, objective: float = math.nan) -> RepairResult:
             return RepairResult(
@@ -397,7 +450,11 @@ class MIQPRepair:
                 status=status,
                 solve_time_s=time.perf_counter() - start,
                 reason=reason,
+                time_limit_hit=status == "timelimit",
                 solver_objective=objective,
+                nodes=stats[0],
+                lp_iterations=stats[1],
+                solver_time_s=stats[2],
             )
 
         if not np.all(np.isfinite(p)):
@@ -436,19 +493,27 @@ class MIQPRepair:
                     solve_time_s=time.perf_counter() - start,
                 )
 
+        t_lim = self.time_limit_s if time_limit_s is None else float(time_limit_s)
+        n_lim = self.node_limit if node_limit is None else int(node_limit)
         try:
             model = self._model(n, mask, half, boxes)
-            status, sol_p, assignment, objective = self._solve(
-                model, p, self.time_limit_s if time_limit_s is None else time_limit_s
-            )
+            status, sol_p, assignment, objective, stats = self._solve(model, p, t_lim, n_lim)
         except Exception as exc:  # noqa: BLE001 - a solver crash is a failed repair
             self._cache.clear()
             return fail("error", f"SCIP error: {type(exc).__name__}: {exc}")
+        if status == "timelimit":
+            # Even with an incumbent: where the clock stopped the search depends on the load.
+            return fail(
+                status,
+                f"safety time limit of {t_lim:g} s hit after {stats[0]} nodes "
+                f"(node limit {n_lim}); the result would depend on the machine's load",
+                objective,
+            )
         if sol_p is None:
             if status == "infeasible":
                 return fail(status, "MIQP infeasible: no valid placement of the objects")
-            if status == "timelimit":
-                return fail(status, "no feasible solution within the time limit", objective)
+            if status == "nodelimit":
+                return fail(status, f"no feasible solution within the node limit {n_lim}")
             return fail(status, f"SCIP found no solution (status {status})", objective)
 
         positions, polished = self._polish(p, sol_p, assignment, model, half)
@@ -469,9 +534,12 @@ class MIQPRepair:
             regions=self._regions_of(positions, mask),
             status=status,
             solve_time_s=time.perf_counter() - start,
-            time_limit_hit=status == "timelimit",
+            node_limit_hit=status == "nodelimit",
             solver_objective=objective,
             polished=polished,
+            nodes=stats[0],
+            lp_iterations=stats[1],
+            solver_time_s=stats[2],
         )
 
     # ------------------------------------------------------------------ internals
@@ -504,6 +572,8 @@ class MIQPRepair:
         m.setPresolve(SCIP_PARAMSETTING.OFF)
         m.setHeuristics(SCIP_PARAMSETTING.OFF)
         m.setSeparating(SCIP_PARAMSETTING.OFF)
+        # No restarts (presolving off already sets 0): the node limit counts one search tree.
+        m.setParam("presolving/maxrestarts", 0)
 
         x = [m.addVar(f"x{i}", lb=boxes[i].xmin, ub=boxes[i].xmax) for i in range(n)]
         y = [m.addVar(f"y{i}", lb=boxes[i].ymin, ub=boxes[i].ymax) for i in range(n)]
@@ -580,11 +650,12 @@ class MIQPRepair:
         return _Model(m, x, y, eq_x, eq_y, z, c, boxes, trivial)
 
     def _solve(
-        self, model: _Model, p: np.ndarray, time_limit_s: float
-    ) -> tuple[str, np.ndarray | None, tuple | None, float]:
+        self, model: _Model, p: np.ndarray, time_limit_s: float, node_limit: int | None
+    ) -> tuple[str, np.ndarray | None, tuple | None, float, tuple[int, int, float]]:
         m = model.scip
         m.freeTransform()
-        m.setParam("limits/time", max(float(time_limit_s), 1e-3))
+        m.setParam("limits/time", min(max(float(time_limit_s), 0.0), 1e20))  # SCIP max
+        m.setParam("limits/nodes", -1 if node_limit is None else int(node_limit))
         for i in range(len(p)):
             m.chgLhs(model.eq_x[i], float(p[i, 0]))
             m.chgRhs(model.eq_x[i], float(p[i, 0]))
@@ -592,8 +663,9 @@ class MIQPRepair:
             m.chgRhs(model.eq_y[i], float(p[i, 1]))
         m.optimize()
         status = m.getStatus()
+        stats = (int(m.getNTotalNodes()), int(m.getNLPIterations()), float(m.getSolvingTime()))
         if m.getNSols() == 0:
-            return status, None, None, math.nan
+            return status, None, None, math.nan, stats
         sol = m.getBestSol()
         objective = float(m.getSolObjVal(sol))
         pos = np.array(
@@ -601,7 +673,7 @@ class MIQPRepair:
         )
         zval = {k: m.getSolVal(sol, v) for k, v in model.z.items()}
         cval = {k: {d: m.getSolVal(sol, v) for d, v in ds.items()} for k, ds in model.c.items()}
-        return status, pos, (zval, cval), objective
+        return status, pos, (zval, cval), objective, stats
 
     def _polish(
         self,

@@ -39,7 +39,11 @@ PROBES = [
     (["domain.num_waypoints=4"], "domain.num_waypoints"),
     (["domain.max_time=0"], "domain.max_time"),
     (["domain=collab1", "domain.human_vel_coeff=0"], "domain.human_vel_coeff"),
-    (["domain=collab1", "domain.repair.time_limit_s=0"], "domain.repair.time_limit_s"),
+    (["domain=collab1", "domain.repair.safety_time_limit_s=0"],
+     "domain.repair.safety_time_limit_s"),
+    (["domain=collab1", "domain.repair.node_limit=0"], "domain.repair.node_limit"),
+    (["domain=collab1", "domain.repair.node_limit=-5"], "domain.repair.node_limit"),
+    (["domain=collab1", "domain.repair.node_limit=1.5"], "domain.repair.node_limit"),
     (["domain=collab1", "domain.final_archive.dims=[27,65,3]",
       "domain.final_archive.ranges=[[0.0,1.0],[0.0,1.0],[0.0,1.0]]"], "domain.final_archive.dims"),
     (["algo._target_=nosuch"], "algo._target_"),
@@ -77,6 +81,14 @@ def test_probe_fails_early_naming_its_key(overrides, key):
 def test_unknown_or_removed_keys_fail_at_composition(override):
     with pytest.raises(ConfigCompositionException):
         compose_config([override])
+
+
+def test_the_repairs_wall_clock_limit_key_is_gone():
+    """``domain.repair.time_limit_s`` (the reference's 2 s of wall time) became
+    ``safety_time_limit_s`` next to ``node_limit`` (docs/deviations.md §15): an old override
+    fails at composition instead of silently meaning something else."""
+    with pytest.raises(ConfigCompositionException):
+        compose_config(["domain=collab1", "domain.repair.time_limit_s=2"])
 
 
 SEARCHPATH_HINT = (" (your own {g} configs, e.g. conf/{g}/{n}.yaml outside the package, "

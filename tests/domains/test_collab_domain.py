@@ -277,6 +277,39 @@ def test_repair_failure_is_a_failed_result() -> None:
     assert r.info["repair_ok"] is False
 
 
+def test_repair_limits_come_from_the_config(collab1_domain) -> None:
+    """The paper config's deterministic node limit and its wall-clock safety net
+    (docs/deviations.md §15)."""
+    assert collab1_domain.repairer.node_limit == 10_000
+    assert collab1_domain.repairer.time_limit_s == 30.0
+
+
+def test_repair_safety_time_limit_is_a_counted_logged_failure(caplog) -> None:
+    """A hit of the wall-clock safety limit fails the scenario (counted like every failed
+    evaluation) and is logged; it never yields a load-dependent result."""
+    d = make_domain({"repair": {"safety_time_limit_s": 1e-9}})
+    theta = np.array([0.0, 0.3, 0.3, 0.0, 0.3, 0.3, 0.0, 0.3, 0.3])  # needs a real repair
+    with caplog.at_level("WARNING", logger="sasgen.domains.collab.domain"):
+        r = d.evaluate(theta, seed=0)
+    assert not r.ok and r.reason.startswith("repair failed: safety time limit"), r.reason
+    assert r.info["repair_time_limit_hit"] is True and r.info["repair_status"] == "timelimit"
+    assert any("safety time limit" in m for m in caplog.messages)
+    assert make_domain().evaluate(theta, seed=0).ok  # the same scenario under the paper config
+
+
+@pytest.mark.parametrize("repair, key", [
+    ({"node_limit": 0}, "domain.repair.node_limit"),
+    ({"node_limit": -3}, "domain.repair.node_limit"),
+    ({"safety_time_limit_s": 0.0}, "domain.repair.safety_time_limit_s"),
+    ({"safety_time_limit_s": float("inf")}, "domain.repair.safety_time_limit_s"),
+])
+def test_bad_repair_limits_name_their_key(repair, key) -> None:
+    from sasgen.config import ConfigError
+
+    with pytest.raises(ConfigError, match=key):
+        make_domain({"repair": repair})
+
+
 def test_two_goals_in_one_mdp_cell_fail_under_the_reference_rule() -> None:
     r = make_domain({"shared_goal_cell": "error"}).evaluate(SAME_CELL, seed=0)
     assert not r.ok and "no goal cell" in r.reason

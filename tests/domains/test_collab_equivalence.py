@@ -35,15 +35,15 @@ DATA = Path(__file__).resolve().parent / "data" / "collab_equivalence.json"
 
 #: Variant name → (domain overrides, solution draws). A draw is (kind, count, rng seed):
 #: ``uniform`` = :meth:`CollabDomain.sample_uniform`, ``cma`` = x0 + N(0, 1) (CMA-MAE's start).
-#: Every variant lifts the MIQP time limit (2 s of wall time) out of reach: a solve that hits it
-#: on a loaded machine returns SCIP's incumbent, which depends on the machine's load.
+#: Every variant runs under the paper's config, repair limits included: the repair's work limit
+#: is a node count (``domain.repair.node_limit``), so a loaded machine gets the same goals
+#: (`docs/deviations.md` §15). The recording was made with the time limit out of reach.
 VARIANTS: dict[str, tuple[list[dict[str, Any]], list[tuple[str, int, int]]]] = {
     "collab1": ([], [("uniform", 10, 11), ("cma", 4, 12)]),
     "collab1_every_tick": ([{"collision_schedule": "every_tick"}], [("uniform", 3, 13)]),
     "collab2": ([COLLAB2_OVERRIDES], [("uniform", 7, 21), ("cma", 2, 22)]),
     "collab1_human": ([HUMAN_OVERRIDES], [("uniform", 8, 31), ("cma", 2, 32)]),
 }
-_NO_TIME_LIMIT = {"repair": {"time_limit_s": 600.0}}
 
 _INFO_KEYS = ("ticks", "timed_out", "replans_joint_limit", "replans_self_collision",
               "robot_goal_order", "bounded_solves", "collision_checks", "collision_pair_queries",
@@ -102,7 +102,7 @@ def cases() -> list[tuple[str, int, int]]:
 def run_variant(name: str) -> dict[str, dict[str, Any]]:
     """Evaluates every scenario of one variant: ``"draw/index"`` → its summary."""
     overrides, draws = VARIANTS[name]
-    domain = make_domain(*overrides, _NO_TIME_LIMIT)
+    domain = make_domain(*overrides)
     out = {}
     for d, (kind, n, seed) in enumerate(draws):
         for i, sol in enumerate(_solutions(domain, kind, n, seed)):

@@ -10,6 +10,8 @@ import pytest
 from sasgen.domains.workspace import placement_regions
 from sasgen.repair import (
     DEFAULT_HALF_SIZE,
+    DEFAULT_NODE_LIMIT,
+    DEFAULT_SAFETY_TIME_LIMIT_S,
     MIQPRepair,
     Rect,
     RegionSet,
@@ -165,3 +167,96 @@ def test_median_solve_time(repairer: MIQPRepair) -> None:
     repairer.repair(np.zeros((3, 2)))  # one-time SCIP initialisation
     times = [repairer.repair(g).solve_time_s for g in _random_inputs(seed=7, n=20)]
     assert np.median(times) < 0.05  # target 20 ms; loose bound for loaded CI machines
+
+
+# ------------------------------------------------------------------ work limits (deviations §15)
+
+#: Six goals crowded into the side table: 169 nodes to optimality (the collaboration's three
+#: goals need at most ~40, docs/benchmarks.md §11), a feasible incumbent from node 80 on.
+CROWDED = np.random.default_rng(6).normal(size=(6, 2)) * 0.05 + np.array([0.6, 0.0])
+
+
+def test_node_limit_gives_the_same_incumbent_whatever_the_time_limit() -> None:
+    """At the node limit the result is SCIP's incumbent after a fixed amount of work: the same
+    with any wall-clock limit that is not hit, from a cached or a fresh model, repeated."""
+    cached = MIQPRepair(regions=REGIONS, node_limit=100, time_limit_s=600.0)
+    first = cached.repair(CROWDED)
+    assert first.ok and first.status == "nodelimit" and first.node_limit_hit
+    assert not first.time_limit_hit and first.nodes == 100
+    optimum = MIQPRepair(regions=REGIONS, node_limit=None, time_limit_s=600.0).repair(CROWDED)
+    assert optimum.status == "optimal" and not optimum.node_limit_hit
+    assert optimum.nodes > 100 and first.cost > optimum.cost + 1e-4  # stopped early: suboptimal
+    valid, why = check_configuration(first.positions, regions=REGIONS, tol=1e-6)
+    assert valid, why
+    others = [
+        cached.repair(CROWDED),
+        MIQPRepair(regions=REGIONS, node_limit=100, time_limit_s=1e6, reuse_models=False)
+        .repair(CROWDED),
+        cached.repair(CROWDED, time_limit_s=30.0),
+    ]
+    for other in others:
+        np.testing.assert_array_equal(other.positions, first.positions)
+        assert (other.status, other.nodes, other.cost) == (first.status, 100, first.cost)
+        assert other.lp_iterations == first.lp_iterations
+    info = first.as_info()
+    assert info["repair_node_limit_hit"] is True and info["repair_time_limit_hit"] is False
+    assert info["repair_nodes"] == 100
+
+
+def test_node_limit_without_incumbent_is_a_failure() -> None:
+    res = MIQPRepair(regions=REGIONS, node_limit=20).repair(CROWDED)
+    assert not res.ok and res.status == "nodelimit" and "node limit 20" in res.reason
+    assert not res.time_limit_hit and res.nodes == 20
+
+
+def test_default_limits_leave_the_optimum() -> None:
+    """The defaults (the paper config's) reach the optimum of every collaboration repair."""
+    rep = MIQPRepair(regions=REGIONS)
+    assert rep.node_limit == DEFAULT_NODE_LIMIT and rep.time_limit_s == DEFAULT_SAFETY_TIME_LIMIT_S
+    for g in _random_inputs(seed=8, n=10):
+        res = rep.repair(g)
+        assert res.ok and res.status in {"optimal", "valid_input"}
+        assert not res.node_limit_hit and not res.time_limit_hit
+
+
+def test_safety_time_limit_hit_is_a_failure() -> None:
+    """A hit of the wall-clock safety limit never returns a result, since where the clock
+    stops the search depends on the load."""
+    rep = MIQPRepair(regions=REGIONS, node_limit=None, time_limit_s=1e-9)
+    res = rep.repair(CROWDED)
+    assert not res.ok and res.status == "timelimit" and res.time_limit_hit
+    assert "safety time limit" in res.reason and np.isnan(res.cost)
+    np.testing.assert_array_equal(res.positions, CROWDED)
+    assert res.as_info()["repair_time_limit_hit"] is True
+    # The same instance (and its cached model) is still usable afterwards.
+    again = rep.repair(CROWDED, time_limit_s=600.0)
+    assert again.ok and again.status == "optimal"
+
+
+@pytest.mark.parametrize("bad", [0, -1, 1.5, True, "10"])
+def test_node_limit_must_be_a_positive_integer(bad) -> None:
+    with pytest.raises((ValueError, TypeError), match="node_limit"):
+        MIQPRepair(regions=REGIONS, node_limit=bad)
+
+
+@pytest.mark.parametrize("bad", [0.0, -1.0, float("nan")])
+def test_time_limit_must_be_positive(bad) -> None:
+    with pytest.raises(ValueError, match="time_limit_s"):
+        MIQPRepair(regions=REGIONS, time_limit_s=bad)
+
+
+def test_safety_time_limit_hit_with_an_incumbent_is_a_failure(monkeypatch) -> None:
+    """Even with a feasible incumbent (the reference used it): SCIP's incumbent after 100 nodes
+    reported as a time-limit stop must fail the repair."""
+    original = MIQPRepair._solve
+
+    def stopped_by_the_clock(self, model, p, time_limit_s, node_limit):
+        status, *rest = original(self, model, p, time_limit_s, 100)
+        assert status == "nodelimit" and rest[0] is not None  # an incumbent exists
+        return ("timelimit", *rest)
+
+    monkeypatch.setattr(MIQPRepair, "_solve", stopped_by_the_clock)
+    res = MIQPRepair(regions=REGIONS).repair(CROWDED)
+    assert not res.ok and res.status == "timelimit" and res.time_limit_hit
+    assert "safety time limit" in res.reason and res.nodes == 100
+    assert np.isfinite(res.solver_objective)

@@ -45,6 +45,13 @@ random_region: per_object
 # (z = 0.96), so both orders give the same command; the released one is kept.
 user_command: drop_z_first
 repair:                         # MIQP repair (App. C, docs/domains.md §4.2)
-  time_limit_s: 2.0
+  # Deterministic work limit (SCIP limits/nodes) instead of the reference's 2 s of wall time,
+  # so that the repaired goals do not depend on the machine's load (docs/deviations.md §15).
+  # At the limit the best feasible solution is used. The hardest of 3,300 CMA-style repairs
+  # needed 40 nodes (docs/benchmarks.md §11); 10,000 nodes take longer than 2 s here.
+  node_limit: 10000
+  # Wall-clock safety net (SCIP limits/time), far above what node_limit needs: hitting it is a
+  # counted scenario failure ("repair failed: safety time limit ..."), never a different result.
+  safety_time_limit_s: 30.0
   half_size: 0.025001000000000002   # 0.025 + 1e-6: goal half size and the MIQP's margin
   seed: 0                           # SCIP randomization/randomseedshift (determinism)

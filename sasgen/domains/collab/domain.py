@@ -9,7 +9,8 @@ Pipeline of :meth:`CollabDomain.simulate` (`docs/domains.md` §1, §4.1, §4.2):
 
 1. ``θ[0], θ[3], θ[6] := 0``; human search: clip θ[9] to [2.5, 3.5] and θ[10] to [0.5, 2] with
    a penalty (``noisy_human_repair``).
-2. MIQP repair of the three goals (failure → failed result with the reason).
+2. MIQP repair of the three goals under a node limit (failure, including the wall-clock safety
+   limit, → failed result with the reason; `docs/deviations.md` §15).
 3. Human MDP per goal (two goals in one cell / no convergence → failed result), state machines,
    the arbiter loop (:mod:`sasgen.domains.collab.episode`).
 4. Objective, final measures (Collaboration I: min goal distance, max wrong-goal probability;
@@ -22,6 +23,7 @@ from __future__ import annotations
 
 import dataclasses
 import itertools
+import logging
 import math
 import time as _time
 from collections.abc import Mapping
@@ -59,6 +61,8 @@ from sasgen.domains.workspace import (
     placement_regions,
 )
 from sasgen.repair import MIQPRepair
+
+log = logging.getLogger(__name__)
 
 __all__ = ["OCCUPANCY_LO", "OCCUPANCY_HI", "CollabDomain", "CollabMeasures", "CollabObjective",
            "CollabSettings", "CollisionSchedule", "HumanPenalty", "RepairSettings",
@@ -111,7 +115,8 @@ class HumanPenalty(Choice):
 class RepairSettings:
     """MIQP scenario repair (App. C, `docs/domains.md` §4.2)."""
 
-    time_limit_s: float = MISSING
+    node_limit: int = MISSING  # SCIP limits/nodes: the deterministic work limit
+    safety_time_limit_s: float = MISSING  # SCIP limits/time: hitting it fails the scenario
     half_size: float = MISSING
     seed: int = MISSING  # SCIP randomization/randomseedshift (determinism)
 
@@ -217,9 +222,13 @@ class CollabDomain(Domain):
         self.softmax_temperature = float(cfg.softmax_temperature)
         require(math.isfinite(self.softmax_temperature) and self.softmax_temperature > 0,
                 "domain.softmax_temperature", f"must be > 0, got {cfg.softmax_temperature}")
-        t_lim = float(cfg.repair.time_limit_s)
-        require(math.isfinite(t_lim) and t_lim > 0, "domain.repair.time_limit_s",
-                f"must be > 0, got {cfg.repair.time_limit_s}")
+        # The repair's work limit is a node count, not wall time (docs/deviations.md §15).
+        n_lim = cfg.repair.node_limit
+        require(isinstance(n_lim, int) and not isinstance(n_lim, bool) and n_lim >= 1,
+                "domain.repair.node_limit", f"must be a positive integer, got {n_lim!r}")
+        t_lim = float(cfg.repair.safety_time_limit_s)
+        require(math.isfinite(t_lim) and t_lim > 0, "domain.repair.safety_time_limit_s",
+                f"must be > 0, got {cfg.repair.safety_time_limit_s}")
         self.self_collision = bool(cfg.self_collision)
         self.collision_schedule = CollisionSchedule(cfg.collision_schedule).value
         self.human_penalty_reference = HumanPenalty(cfg.human_penalty) is HumanPenalty.reference
@@ -243,6 +252,7 @@ class CollabDomain(Domain):
         self.repairer = MIQPRepair(
             regions=self.regions,
             half_size=float(repair.half_size),
+            node_limit=int(n_lim),
             time_limit_s=t_lim,
             seed=int(repair.seed),
         )
@@ -288,6 +298,9 @@ class CollabDomain(Domain):
             timers["repair"] = timers.get("repair", 0.0) + repair.solve_time_s
         info.update(repair.as_info())
         if not repair.ok:
+            if repair.time_limit_hit:  # load-dependent: say so (docs/deviations.md §15)
+                log.warning("%s: MIQP repair hit its safety time limit (%s); the scenario "
+                            "counts as failed", self.name, repair.reason)
             return ScenarioResult.failure(
                 f"repair failed: {repair.reason}", scenario=theta, info=info
             )
