@@ -104,7 +104,8 @@ class RepairResult:
             solution (``ok`` True, ``status == "nodelimit"``); deterministic.
         solver_objective: SCIP's objective value (NaN when SCIP was not called or found none).
         polished: Positions come from the exact projection for SCIP's combinatorial choice.
-        nodes: SCIP's branch-and-bound nodes of the solve (``getNNodes``; 0 without a solve).
+        nodes: SCIP's branch-and-bound nodes of the solve (``getNTotalNodes``, equal to
+            ``getNNodes`` without restarts; 0 without a solve).
         lp_iterations: SCIP's LP iterations of the solve (0 without a solve).
         solver_time_s: SCIP's own solving time (``getSolvingTime``; 0 without a solve).
     """
