@@ -47,13 +47,15 @@ def domain_class(cfg: Any) -> type[Domain]:
 
 
 def domain_settings(cfg: Any) -> DictConfig:
-    """``cfg`` typed by its domain's own schema (:attr:`Domain.settings_schema`).
+    """``cfg`` typed by its domain's own schema (:attr:`Domain.settings_schema`), an old run's
+    keys upgraded first (:meth:`Domain.upgrade_settings`).
 
     Raises:
         ConfigError: On an unknown key, a wrong-typed or missing value, naming
             ``domain.<key>``.
     """
-    return typed_settings(domain_class(cfg).settings_schema, cfg, key="domain")
+    cls = domain_class(cfg)
+    return typed_settings(cls.settings_schema, cls.upgrade_settings(plain(cfg)), key="domain")
 
 
 def build_domain(cfg: Any) -> Domain:
@@ -67,8 +69,8 @@ def build_domain(cfg: Any) -> Domain:
     """
     if isinstance(cfg, Domain):
         return cfg
-    cls = domain_class(cfg)
-    typed = typed_settings(cls.settings_schema, cfg, key="domain")
+    typed = domain_settings(cfg)
+    cls = domain_class(typed)
     with preserve_logging(f"building {cls.__name__}"):
         domain = cls(cfg=typed)
     domain.derive_search_settings()  # the search settings the YAML left out (null)

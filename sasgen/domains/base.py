@@ -301,6 +301,15 @@ class Domain(abc.ABC):
 
     settings_schema: ClassVar[type[DomainSettings]] = DomainSettings
 
+    @classmethod
+    def upgrade_settings(cls, values: dict) -> dict:
+        """The settings of a run recorded by an older sasgen, in today's keys (the default:
+        unchanged). A domain that renames, removes or adds a setting overrides it, so an old
+        run's config still builds the domain for the report's pictures, the explorer and
+        replay: each added key takes the value that reproduces the old behaviour. Called on a
+        plain copy before the schema types it (:func:`sasgen.domains.domain_settings`)."""
+        return values
+
     settings: Any
     name: str
     label: str

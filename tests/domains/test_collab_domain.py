@@ -369,6 +369,32 @@ def test_sample_uniform_per_coordinate_is_the_reference() -> None:
         make_domain({"random_region": "per_axis"})
 
 
+def test_an_old_runs_settings_still_build_the_domain(caplog) -> None:
+    """A run recorded before ``shared_goal_cell``, ``random_region`` and the node limit
+    (``repair.time_limit_s``, no ``node_limit``) builds the domain with the old behaviour:
+    the reference's shared-cell failure, per-object sampling, the legacy repair limits."""
+    import copy
+
+    from collab_fixtures import COLLAB1_VALUES
+
+    from sasgen.domains import domain_settings
+
+    old = copy.deepcopy(COLLAB1_VALUES)
+    old.pop("shared_goal_cell")
+    old.pop("random_region")
+    old["repair"] = {k: v for k, v in old["repair"].items()
+                     if k not in ("node_limit", "safety_time_limit_s")}
+    old["repair"]["time_limit_s"] = 2.0
+    with caplog.at_level("WARNING"):
+        typed = domain_settings(old)
+    assert "time_limit_s=2.0 is gone" in caplog.text
+    assert str(typed.shared_goal_cell).endswith("error")
+    assert str(typed.random_region).endswith("per_object")
+    assert (typed.repair.node_limit, typed.repair.safety_time_limit_s) == (10000, 30.0)
+    assert CollabDomain.upgrade_settings(COLLAB1_VALUES) == COLLAB1_VALUES  # today's: as is
+    assert build_domain(old).repairer.node_limit == 10000
+
+
 def test_surrogate_helpers(collab1_domain, human_domain) -> None:
     sols = torch.tensor(
         [

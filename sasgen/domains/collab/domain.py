@@ -197,6 +197,35 @@ class CollabDomain(Domain):
     """
 
     settings_schema = CollabSettings
+
+    #: Keys added since runs were first recorded, with the values that reproduce the behaviour
+    #: before them (:meth:`upgrade_settings`): the reference's shared goal cell and per-object
+    #: sampling, which were the only behaviours then.
+    ADDED_SETTINGS = {"shared_goal_cell": "error", "random_region": "per_object"}
+    #: The repair's node and safety limits for a run recorded with the removed wall-clock
+    #: ``repair.time_limit_s`` (`docs/deviations.md` §15): a 2 s solve finishes well within
+    #: them, so an old run's repairs are reproduced wherever its own 2 s did not bind.
+    LEGACY_REPAIR_LIMITS = {"node_limit": 10000, "safety_time_limit_s": 30.0}
+
+    @classmethod
+    def upgrade_settings(cls, values: dict) -> dict:
+        """An old run's collaboration settings in today's keys (:meth:`Domain.upgrade_settings`):
+        the added keys get their old behaviour, and ``repair.time_limit_s`` (the reference's
+        wall-clock limit) gives way to the node limit."""
+        values = dict(values)
+        for key, old in cls.ADDED_SETTINGS.items():
+            values.setdefault(key, old)
+        repair = dict(values.get("repair") or {})
+        if "time_limit_s" in repair:
+            old_limit = repair.pop("time_limit_s")
+            for key, limit in cls.LEGACY_REPAIR_LIMITS.items():
+                repair.setdefault(key, limit)
+            log.warning("domain.repair.time_limit_s=%s is gone (a wall-clock limit made the "
+                        "repair depend on the load, docs/deviations.md §15): the repair stops "
+                        "at domain.repair.node_limit=%s nodes instead", old_limit,
+                        repair["node_limit"])
+            values["repair"] = repair
+        return values
     occupancy_names = ("human hand", "robot end effector")
 
     def __init__(self, *, cfg: Any) -> None:
