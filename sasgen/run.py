@@ -146,7 +146,7 @@ def _write_artifacts(algo: SearchAlgorithm, cfg: DictConfig, output_dir: Path) -
     search = algo.search_archive
     if search is not None:
         path = adir / "search_archive.parquet"
-        search.data(return_type="pandas").to_parquet(path)
+        algo.theta_scale.frame_to_theta(search.data(return_type="pandas")).to_parquet(path)
         out.append((path, "archive"))
     hdir = output_dir / "heatmaps"
     hdir.mkdir(exist_ok=True)

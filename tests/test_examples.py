@@ -83,6 +83,16 @@ def test_known_scenarios(corridor):
     assert r.measures[0] == 180.0  # head-on
 
 
+def test_a_scenario_it_cannot_simulate_is_a_scenario_error(corridor):
+    """A human that starts on the robot: ScenarioError, a failed result with its reason
+    (docs/extending.md §2.3, §4.5); the YAML's ranges never reach it, wider ones do."""
+    d = corridor(human_x=[0.0, 9.5])
+    r = _run(d, [0.6, 1.1, 5.0, 1.0, 1.0, 0.5, 0.0])
+    assert not r.ok and r.reason == "scenario error: the human starts on the robot"
+    assert d.outcome(r).status == "failed"
+    assert _run(d, [1.2, 1.0, 5.0, 1.0, 1.0, 0.5, 0.0]).ok  # clear of the robot
+
+
 def test_results_are_complete_and_deterministic(corridor):
     d = corridor()
     thetas = d.sample_uniform(np.random.default_rng(1), 50)
@@ -354,8 +364,8 @@ def test_explorer_on_a_run(outside):
 
 
 def test_left_out_search_settings_are_derived_from_the_facts(corridor):
-    """The corridor YAML gives x0, sigma0 and the final archive only; the rest follows the
-    rules of Domain.derive_search_settings (docs/extending.md §3)."""
+    """The corridor YAML gives x0, theta_scale, sigma0 and the final archive only; the rest
+    follows the rules of Domain.derive_search_settings (docs/extending.md §3)."""
     d = corridor()
     span = d.theta_upper - d.theta_lower
     assert set(d.derived_settings) == {"map_elites.x0", "map_elites.sigma",
@@ -369,9 +379,13 @@ def test_left_out_search_settings_are_derived_from_the_facts(corridor):
     assert (d.search_archive.learning_rate, d.search_archive.threshold_min) == (0.1, 0.0)
     assert d.downsample_dims == (7, 6) and d.objective_norm == 20.0 and d.reg_coeff == 1.0
     # A value the YAML gives wins; with x0 left out it is the box's centre, and sigma0 0.1 of
-    # the narrowest range.
+    # the narrowest range in the search coordinates: 0.1 in units of each range, 0.1 of the
+    # pause point's 0-1 in θ's own (docs/extending.md §3.1).
     assert corridor(downsample_dims=[6, 5]).downsample_dims == (6, 5)
+    np.testing.assert_array_equal(d.theta_scale.scale, span)
     centred = corridor(x0=None, sigma0=None)
     np.testing.assert_allclose(centred.x0, (d.theta_lower + d.theta_upper) / 2)
-    assert centred.sigma0 == pytest.approx(0.1 * span.min())
+    assert centred.sigma0 == 0.1
     assert list(centred.settings.map_elites.x0) == list(centred.x0)
+    unscaled = corridor(theta_scale=None, sigma0=None)
+    assert unscaled.theta_scale.is_identity and unscaled.sigma0 == pytest.approx(0.1 * span.min())

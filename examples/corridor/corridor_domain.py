@@ -26,6 +26,7 @@ from sasgen.domains import (
     Measure,
     Objective,
     Parameter,
+    ScenarioError,
     ScenarioResult,
     require,
 )
@@ -116,6 +117,8 @@ class CorridorDomain(Domain):
         del seed  # deterministic
         theta = np.asarray(solution, dtype=np.float64)
         clipped = np.clip(theta, self.lower, self.upper)
+        if math.dist(clipped[:2], self.start) < self.robot_radius + self.human_radius:
+            raise ScenarioError("the human starts on the robot")  # docs/extending.md §4.5
         reg = self.clip_cost(theta)
         ep = self._episode(*clipped.tolist())
         sx, sy, gx, gy = clipped[:4]

@@ -20,6 +20,7 @@ import numpy as np
 from omegaconf import MISSING, DictConfig, OmegaConf
 
 from sasgen.domains.base import Domain, ScenarioResult
+from sasgen.domains.scale import ThetaScale
 from sasgen.eval.base import Evaluator
 from sasgen.plugins import typed_settings
 from sasgen.qd.archives import FINAL_EXTRA_FIELDS, archive_metrics, make_archive
@@ -99,8 +100,9 @@ class SearchAlgorithm(abc.ABC):
         seed: Master seed; every random draw of the run flows from it.
     """
 
-    #: The soft archive the search fills with the regularized objective, written at the end of a
-    #: run as ``archive/search_archive.parquet``; ``None`` for an algorithm without one in the
+    #: The soft archive the search fills with the regularized objective (its solutions in the
+    #: search coordinates, :attr:`theta_scale`), written at the end of a run in θ as
+    #: ``archive/search_archive.parquet``; ``None`` for an algorithm without one in the
     #: real loop (SAS / DSAS keep theirs per outer iteration, on surrogate predictions).
     search_archive: Any = None
 
@@ -111,6 +113,10 @@ class SearchAlgorithm(abc.ABC):
     #: The algorithm-dependent config keys (or sub-trees) this algorithm reads; the others of
     #: :func:`algorithm_dependent_keys` are not logged as the run's params.
     config_keys: ClassVar[tuple[str, ...]] = ()
+
+    #: Whether the emitters search in the coordinates of ``domain.theta_scale``
+    #: (:attr:`theta_scale`; the CMA-ES based algorithms); the others search θ itself.
+    scaled_search: ClassVar[bool] = False
 
     #: How reports name the algorithm (tables, legends); ``None``: its ``algo.name``.
     label: ClassVar[str | None] = None
@@ -124,6 +130,9 @@ class SearchAlgorithm(abc.ABC):
         self.budget = int(budget)
         self.seed = int(seed)
         self.rng = np.random.default_rng(seed)
+        #: The map between θ and the emitters' search coordinates (:mod:`sasgen.domains.scale`:
+        #: the scheduler's archive holds those; every evaluation, record and other archive θ).
+        self.theta_scale = domain.theta_scale if self.scaled_search else ThetaScale.identity()
         self.final_archive = make_archive(
             domain.final_archive,
             solution_dim=domain.solution_dim,
@@ -187,7 +196,7 @@ class SearchAlgorithm(abc.ABC):
 
     #: Attributes that are not search state: given again by the config and the domain.
     _NOT_STATE: ClassVar[tuple[str, ...]] = ("domain", "algo_cfg", "phase_hook", "costs",
-                                             "_phase")
+                                             "_phase", "theta_scale")
 
     def state_dict(self) -> dict[str, Any]:
         """The search state: archives, schedulers and emitters, generator states, counters

@@ -25,7 +25,7 @@ __all__ = ["CMAMAE", "EvolutionStrategySettings", "MapElites", "ModelFreeSearch"
 
 #: Settings of the CMA-ES based emitters (CMA-MAE, SAS, DSAS).
 ES_KEYS = ("algo.num_emitters", "algo.batch_size", "algo.ranker", "algo.selection_rule",
-           "algo.restart_rule", "domain.x0", "domain.sigma0")
+           "algo.restart_rule", "domain.x0", "domain.sigma0", "domain.theta_scale")
 
 
 @dataclasses.dataclass
@@ -74,7 +74,7 @@ class ModelFreeSearch(SearchAlgorithm):
     def step(self, evaluator: Evaluator) -> dict[str, float]:
         solutions = self.scheduler.ask()
         n = min(len(solutions), self.remaining)
-        results = self.evaluate(evaluator, solutions[:n])
+        results = self.evaluate(evaluator, self.theta_scale.to_theta(solutions[:n]))
         objective, measures = self.search_tell_arrays(results, len(solutions))
         self.scheduler.tell(objective, measures)
         metrics = self.batch_metrics(results)
@@ -125,11 +125,13 @@ class CMAMAE(ModelFreeSearch):
     config_keys = ES_KEYS
     label = "CMA-MAE"
     report_rank = 2
+    scaled_search = True
 
     @classmethod
     def num_emitters(cls, algo_cfg: Any) -> int:
         return int(algo_cfg.num_emitters)
 
     def emitters(self, archive, *, seeds: np.ndarray, me_cfg: Any) -> list:
-        return cma_emitters(archive, algo_cfg=self.algo_cfg, x0=self.domain.x0,
+        return cma_emitters(archive, algo_cfg=self.algo_cfg,
+                            x0=self.theta_scale.to_search(self.domain.x0),
                             sigma0=self.domain.sigma0, seeds=seeds)

@@ -168,6 +168,7 @@ class SurrogateAssistedSearch(SearchAlgorithm):
 
     #: Whether the inner loop uses surrogate gradients (DSAS, CMA-MAEGA).
     dqd: bool = False
+    scaled_search = True
 
     settings_schema = SurrogateAssistedSettings
 
@@ -257,8 +258,9 @@ class SurrogateAssistedSearch(SearchAlgorithm):
         picks = downsample_elites(self.surrogate_archive, self.domain.downsample_dims, self.rng) \
             if self.algo_cfg.downsample else self._all_elites()
         per_itr = self.algo_cfg.get("evals_per_itr")
-        solutions = evaluation_batch(picks, self.surrogate_archive,
-                                     None if per_itr is None else int(per_itr))[: self.remaining]
+        solutions = self.theta_scale.to_theta(evaluation_batch(
+            picks, self.surrogate_archive, None if per_itr is None else int(per_itr)
+        )[: self.remaining])
         metrics["surrogate/picks"] = float(len(picks["solution"]))
         if len(picks["solution"]):
             self.costs["picks"] = float(len(picks["solution"]))
@@ -339,7 +341,8 @@ class SurrogateAssistedSearch(SearchAlgorithm):
             seed=int(self.rng.integers(2**31)),
         )
         seeds = self.rng.integers(0, 2**31 - 1, size=int(self.algo_cfg.num_emitters))
-        emitters = cma_emitters(archive, algo_cfg=self.algo_cfg, x0=self.domain.x0,
+        emitters = cma_emitters(archive, algo_cfg=self.algo_cfg,
+                                x0=self.theta_scale.to_search(self.domain.x0),
                                 sigma0=self.domain.sigma0, seeds=seeds, gradients=self.dqd)
         self.surrogate_archive = archive
         return Scheduler(archive, emitters, add_mode="batch")
@@ -401,17 +404,21 @@ class SurrogateAssistedSearch(SearchAlgorithm):
         return nonfinite, done
 
     def _inner_step(self, scheduler: Scheduler, scorer) -> int:
-        """One inner iteration (`docs/algorithms.md` §5); returns the number of non-finite predictions."""
-        nonfinite = 0
+        """One inner iteration (`docs/algorithms.md` §5); returns the number of non-finite predictions.
+
+        The scheduler asks search coordinates; the surrogate scores θ (:attr:`theta_scale`), and
+        DSAS's gradients go back w.r.t. the search coordinates (the chain rule).
+        """
+        nonfinite, scale = 0, self.theta_scale
         if self.dqd:
             sols = scheduler.ask_dqd()
-            obj, meas, jac, finite = scorer.score_with_jacobian(sols)
+            obj, meas, jac, finite = scorer.score_with_jacobian(scale.to_theta(sols))
             obj, meas, nb = self._guard(obj, meas, finite)
-            jac = np.where(np.isfinite(jac), jac, 0.0)
+            jac = scale.jacobian(np.where(np.isfinite(jac), jac, 0.0))
             nonfinite += nb
             scheduler.tell_dqd(obj, meas, jac)
         sols = scheduler.ask()
-        obj, meas, finite = scorer.score(sols)
+        obj, meas, finite = scorer.score(scale.to_theta(sols))
         obj, meas, nb = self._guard(obj, meas, finite)
         scheduler.tell(obj, meas)
         return nonfinite + nb

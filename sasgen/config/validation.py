@@ -200,6 +200,7 @@ def check_search_settings(d: Any, domain: Any) -> None:
             f"must be > 0, got {list(me.sigma)}")
     require(me.batch_size > 0, "domain.map_elites.batch_size", "must be > 0")
     require(finite(d.sigma0) and d.sigma0 > 0, "domain.sigma0", f"must be > 0, got {d.sigma0}")
+    domain.theta_scale  # noqa: B018 - ConfigError on bounds that `range` cannot scale
     require(finite(d.objective_norm) and d.objective_norm > 0, "domain.objective_norm",
             "must be > 0")
     require(finite(d.reg_coeff) and d.reg_coeff >= 0, "domain.reg_coeff",

@@ -32,8 +32,9 @@ from typing import Any, ClassVar, List, Optional
 import numpy as np
 from omegaconf import MISSING
 
-from sasgen.config.errors import require
+from sasgen.config.errors import ConfigError, require
 from sasgen.config.schemas import ArchiveConfig, MapElitesConfig
+from sasgen.domains.scale import ThetaScale, ThetaScaleRule
 
 __all__ = ["ArchiveSpec", "Domain", "DomainSettings", "EpisodeOutcome", "Measure", "Objective",
            "Parameter", "ScenarioError", "ScenarioResult"]
@@ -51,7 +52,11 @@ class DomainSettings:
         name: Config name (``conf/domain/<name>.yaml``).
         label: Title in reports and the explorer (default: the name).
         x0: Emitter start point of CMA-MAE, SAS and DSAS (θ-sized).
-        sigma0: Initial step size of the CMA-ES based emitters.
+        sigma0: Initial step size of the CMA-ES based emitters, in the search coordinates of
+            ``theta_scale``.
+        theta_scale: The coordinates the CMA-ES based emitters search θ in: ``none``, θ
+            itself; ``range``, each entry in units of its nominal range, so that one
+            ``sigma0`` is a share of every range (:mod:`sasgen.domains.scale`).
         map_elites: MAP-Elites' start point, mutation sigma and batch size.
         final_archive: Layout of the final (ground-truth) archive (one dim per measure).
         search_archive: Layout of the search archive (CMA-MAE settings; the final measures
@@ -70,6 +75,7 @@ class DomainSettings:
     label: str | None = None
     x0: Optional[List[float]] = None
     sigma0: Optional[float] = None
+    theta_scale: ThetaScaleRule = ThetaScaleRule.none
     map_elites: MapElitesConfig = dataclasses.field(default_factory=MapElitesConfig)
     final_archive: ArchiveConfig = dataclasses.field(default_factory=ArchiveConfig)
     search_archive: Optional[ArchiveConfig] = None
@@ -351,8 +357,9 @@ class Domain(abc.ABC):
         The rules (`docs/extending.md` §3), each overridden by a value in the YAML:
 
         * ``x0``: the centre of θ's nominal box (:attr:`theta`'s bounds);
-        * ``sigma0``: 0.1 × the narrowest entry's range (CMA-ES takes one step size for all
-          of θ; it adapts per direction from there);
+        * ``sigma0``: 0.1 × the narrowest entry's range in the search coordinates (CMA-ES
+          takes one step size for all of θ; it adapts per direction from there): under
+          ``theta_scale: range`` every range is 1, so 0.1; entries of range 0 do not count;
         * ``map_elites.x0``: ``x0``; ``map_elites.sigma``: 0.1 × each entry's range;
           ``map_elites.batch_size``: 30;
         * ``search_archive``: the final archive's cells and ranges, learning rate 0.1 and
@@ -377,7 +384,9 @@ class Domain(abc.ABC):
         if s.x0 is None:
             fill["x0"] = [float(v) for v in x0]
         if s.sigma0 is None:
-            fill["sigma0"] = float(self.DERIVED_SIGMA0_SHARE * span.min())
+            searched = self.theta_scale.to_search(span)
+            searched = searched[searched > 0] if np.any(searched > 0) else np.ones(1)
+            fill["sigma0"] = float(self.DERIVED_SIGMA0_SHARE * searched.min())
         if s.map_elites.x0 is None:
             fill["map_elites.x0"] = [float(v) for v in x0]
         if s.map_elites.sigma is None:
@@ -430,6 +439,20 @@ class Domain(abc.ABC):
     @property
     def theta_upper(self) -> np.ndarray:
         return np.array([p.upper for p in self.theta], dtype=np.float64)
+
+    @property
+    def theta_scale(self) -> ThetaScale:
+        """The map between θ and the coordinates the CMA-ES based emitters search in
+        (``domain.theta_scale``, :mod:`sasgen.domains.scale`).
+
+        Raises:
+            ConfigError: ``range`` with bounds that are not finite with lower <= upper.
+        """
+        rule = self.settings.get("theta_scale") or ThetaScaleRule.none
+        try:
+            return ThetaScale.from_rule(rule, self.theta_lower, self.theta_upper)
+        except ValueError as exc:
+            raise ConfigError(f"invalid config: domain.theta_scale: {rule} {exc}") from None
 
     @property
     def measure_names(self) -> tuple[str, ...]:

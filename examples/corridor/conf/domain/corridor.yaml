@@ -6,7 +6,8 @@ label: Robot and human in a corridor
 # search settings (DomainSettings): the rest (MAP-Elites' sigmas, the search archive, the
 # downsample archive, objective_norm, reg_coeff) are derived from the domain's facts
 x0: [8.0, 1.0, 2.0, 1.0, 1.0, 0.5, 2.0]   # the human walks towards the robot, pauses midway
-sigma0: 0.5
+theta_scale: range   # CMA-ES searches each θ entry in units of its nominal range
+sigma0: 0.1          # a tenth of every range: 0.8 m of x, 0.15 m of y, 0.6 s of pause, ...
 final_archive:
   dims: [36, 30]
   ranges: [[0.0, 180.0], [0.0, 0.6]]
