@@ -16,18 +16,10 @@ from pathlib import Path
 
 import pandas as pd
 import pytest
-from support import compose_config
+from support import compose_config, interrupted_run
 
-from sasgen.checkpoint import (
-    CheckpointError,
-    config_fingerprint,
-    load_checkpoint,
-    read_checkpoint,
-    save_checkpoint,
-)
-from sasgen.domains import build_domain
-from sasgen.eval import build_evaluator
-from sasgen.run import build_algorithm, run
+from sasgen.checkpoint import CheckpointError, config_fingerprint, load_checkpoint, read_checkpoint
+from sasgen.run import run
 
 ROOT = Path(__file__).resolve().parents[1]
 OVERRIDES = ["algo=map_elites", "domain=teleop", "budget=240", "seed=11", "progress=false"]
@@ -66,16 +58,9 @@ def test_resume_after_k_iterations_matches_uninterrupted(tmp_path, name):
                  "tracking.enabled=false", "eval.isolation=none", *ALGOS[name]]
     reference = run(compose_config(overrides), output_dir=tmp_path / "ref").algorithm
 
-    cfg = compose_config(overrides)
-    algo = build_algorithm(cfg, build_domain(cfg.domain))
-    with build_evaluator(cfg.eval, cfg.domain) as evaluator:
-        for _ in range(KILL_AT):
-            algo.iterate(evaluator)
     run_dir = tmp_path / "killed"
-    run_dir.mkdir()
-    save_checkpoint(run_dir, {"algo": algo.state_dict(), "run_id": None, "fingerprint": config_fingerprint(cfg)})
-    algo.close()
-    del algo  # the process ends here: only the checkpoint on disk goes on
+    # The process ends here: only the checkpoint on disk goes on.
+    interrupted_run(compose_config(overrides), run_dir, iterations=KILL_AT)
 
     resumed = run(compose_config(overrides + [f"resume={run_dir}"]),
                   output_dir=tmp_path / "unused").algorithm

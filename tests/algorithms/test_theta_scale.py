@@ -10,7 +10,7 @@ import pytest
 import scaled_domain
 from omegaconf import OmegaConf, open_dict
 from scaled_domain import domain_config
-from support import compose_config
+from support import compose_config, interrupted_run
 
 from sasgen.algorithms.model_free import CMAMAE
 from sasgen.algorithms.surrogate_assisted import DSAS
@@ -132,4 +132,21 @@ def test_unit_ranges_search_as_theta_itself(tmp_path, monkeypatch, algo):
     assert a.theta_scale.is_identity and b.theta_scale.scale.tolist() == [1.0, 1.0, 1.0]
     pd.testing.assert_frame_equal(_sorted(a.final_archive.data(return_type="pandas")),
                                   _sorted(b.final_archive.data(return_type="pandas")),
+                                  check_exact=True)
+
+
+@pytest.mark.parametrize("algo", ["cma_mae", "dsas"])
+def test_a_checkpoint_resumes_the_scaled_search(tmp_path, algo):
+    """The emitters' state in search coordinates resumes under the same config."""
+    from sasgen.assembly import validate
+
+    reference = _run(tmp_path, algo, RANGE, budget=60, name="ref").algorithm
+    run_dir = tmp_path / "killed"
+    interrupted_run(validate(_cfg(algo, RANGE, ["budget=60", "seed=2"])).cfg, run_dir,
+                    iterations=2)
+    resumed = run(_cfg(algo, RANGE, ["budget=60", "seed=2", f"resume={run_dir}"]),
+                  output_dir=tmp_path / "unused").algorithm
+    assert resumed.itr == reference.itr > 2 and resumed.theta_scale.scale.tolist() == SCALE.tolist()
+    pd.testing.assert_frame_equal(_sorted(resumed.final_archive.data(return_type="pandas")),
+                                  _sorted(reference.final_archive.data(return_type="pandas")),
                                   check_exact=True)

@@ -309,24 +309,13 @@ _TINY = ["algo.num_emitters=1", "algo.batch_size=4", "algo.inner_itrs=2", "algo.
 def test_run_resumes_on_the_other_device_through_load_state_dict(tmp_path, first, then):
     """A DSAS run checkpointed on one device resumes on the other (``resume=<dir> device=…``:
     ``SurrogateAssistedSearch.load_state_dict`` moves the surrogate) and completes its budget."""
-    from support import compose_config
+    from support import compose_config, interrupted_run
 
-    from sasgen.checkpoint import config_fingerprint, save_checkpoint
-    from sasgen.domains import build_domain
-    from sasgen.eval import build_evaluator
-    from sasgen.run import build_algorithm, run
+    from sasgen.run import run
 
-    cfg = compose_config(["algo=dsas", *_TINY, f"device={first}"])
-    algo = build_algorithm(cfg, build_domain(cfg.domain))
-    assert algo.model.device.type == first
-    with build_evaluator(cfg.eval, cfg.domain) as evaluator:
-        for _ in range(2):
-            algo.iterate(evaluator)
     run_dir = tmp_path / "killed"
-    run_dir.mkdir()
-    save_checkpoint(run_dir, {"algo": algo.state_dict(), "run_id": None,
-                              "fingerprint": config_fingerprint(cfg)})
-    del algo
+    cfg = compose_config(["algo=dsas", *_TINY, f"device={first}"])
+    assert interrupted_run(cfg, run_dir, iterations=2).model.device.type == first
     resumed = run(compose_config(["algo=dsas", *_TINY, f"device={then}", f"resume={run_dir}"]),
                   output_dir=tmp_path / "unused").algorithm
     assert resumed.evals == 40 and resumed.model.device.type == then
