@@ -21,7 +21,8 @@ from pathlib import Path
 
 from omegaconf import OmegaConf
 
-from sasgen.report.runs import ALGO_ORDER, client_for, fetch_runs, metric_history
+from sasgen.algorithms.registry import BUILTINS
+from sasgen.report.runs import client_for, fetch_runs, metric_history
 from sasgen.report.stats import mean_se
 
 DEFAULTS = {"experiment": "cpu-study", "tracking_uri": "sqlite:///mlflow.db",
@@ -58,7 +59,7 @@ def build_table(uri: str, experiment: str, budgets: list[int]) -> list[dict]:
             if point is not None:
                 cells[(candidate, run.algo, budget)].append({"seed": run.seed, **point})
     rows = []
-    order = {a: i for i, a in enumerate(ALGO_ORDER)}
+    order = {b.name: i for i, b in enumerate(BUILTINS)}
     for (candidate, algo, budget), pts in sorted(
             cells.items(), key=lambda kv: (kv[0][2], kv[0][0] == "baseline", kv[0][0],
                                            order.get(kv[0][1], 99))):

@@ -69,6 +69,7 @@ def domain_facts(domain: Domain) -> dict[str, Any]:
         "facts.theta": list(domain.theta_names),
         "facts.measures": [m.axis_label for m in domain.measures],
         "facts.objective": domain.objective.axis_label,
+        "facts.objective_unit": domain.objective.unit,
         "facts.objective_range": list(domain.objective_range),
         "facts.max_time": domain.objective.max_time,
         "facts.occupancy": list(domain.occupancy_names),

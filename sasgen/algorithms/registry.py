@@ -5,11 +5,13 @@ in its ``conf/algo/<name>.yaml``, inside this package or in any importable modul
 :func:`sasgen.plugins.plugin_class`, the loader the domains share (`docs/extending.md` §5).
 The class declares the schema of its settings (:attr:`SearchAlgorithm.settings_schema`), which
 types the ``algo`` node when the config is validated. Nothing here needs to be told of an
-algorithm; :data:`BUILTIN_ALGORITHMS` lists the package's own, in the order of the reports.
+algorithm; :data:`BUILTINS` lists the package's own, in the order of the reports, with the
+labels the reports give them.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from typing import TYPE_CHECKING, Any
 
 from omegaconf import DictConfig
@@ -20,17 +22,39 @@ from sasgen.plugins import plain, plugin_class
 if TYPE_CHECKING:
     from sasgen.algorithms.base import SearchAlgorithm
 
-__all__ = ["BUILTIN_ALGORITHMS", "algorithm_class", "algorithm_settings",
-           "builtin_algorithm_classes"]
+__all__ = ["BUILTINS", "BUILTIN_ALGORITHMS", "BuiltinAlgorithm", "algorithm_class",
+           "algorithm_settings", "builtin_algorithm_classes"]
 
-#: The built-in algorithms' classes, in the order the reports list them (the paper's).
-BUILTIN_ALGORITHMS = (
-    "sasgen.algorithms.surrogate_assisted.DSAS",
-    "sasgen.algorithms.surrogate_assisted.SAS",
-    "sasgen.algorithms.model_free.CMAMAE",
-    "sasgen.algorithms.model_free.MapElites",
-    "sasgen.algorithms.model_free.RandomSearch",
+
+@dataclasses.dataclass(frozen=True)
+class BuiltinAlgorithm:
+    """One of the package's own algorithms, as the reports name it without importing it.
+
+    Attributes:
+        name: Its config name (``conf/algo/<name>.yaml``; a run's ``algo`` tag).
+        target: Its class (``algo._target_``).
+        label: The class's :attr:`~sasgen.algorithms.base.SearchAlgorithm.label`, restated
+            here so that a report names a run that logged no ``facts.algo_label`` without
+            importing the class (pyribs, torch); tests/algorithms/test_registry.py checks
+            that they agree.
+    """
+
+    name: str
+    target: str
+    label: str
+
+
+#: The built-in algorithms in the order the reports list them (the paper's; each class's
+#: ``report_rank`` is its place here): the one table of their names, classes and labels.
+BUILTINS = (
+    BuiltinAlgorithm("dsas", "sasgen.algorithms.surrogate_assisted.DSAS", "DSAS"),
+    BuiltinAlgorithm("sas", "sasgen.algorithms.surrogate_assisted.SAS", "SAS"),
+    BuiltinAlgorithm("cma_mae", "sasgen.algorithms.model_free.CMAMAE", "CMA-MAE"),
+    BuiltinAlgorithm("map_elites", "sasgen.algorithms.model_free.MapElites", "MAP-Elites"),
+    BuiltinAlgorithm("random", "sasgen.algorithms.model_free.RandomSearch", "Random Search"),
 )
+#: The built-in algorithms' classes, in the order of :data:`BUILTINS`.
+BUILTIN_ALGORITHMS = tuple(b.target for b in BUILTINS)
 
 
 def _target(cfg: Any) -> Any:

@@ -45,6 +45,7 @@ from sasgen.report.heatmaps import ArchivePanel, heatmap_run_of, plot_heatmap_gr
 from sasgen.report.publish import log_report_run
 from sasgen.report.runs import (
     Group,
+    Names,
     client_for,
     download_artifact,
     fetch_runs,
@@ -54,9 +55,7 @@ from sasgen.report.runs import (
 from sasgen.report.tables import (
     budget_text,
     count,
-    domain_of,
     incomparable_pairs,
-    label_of,
     logged_surrogate_table,
     markdown_table,
     qd_markdown,
@@ -146,9 +145,9 @@ def _write_table(df: pd.DataFrame, md: str, out: Path, stem: str) -> list[Path]:
     return [mdp, csv]
 
 
-def _index(experiment: str, groups: Sequence[Group], files: Sequence[Path],
+def _index(experiment: str, groups: Sequence[Group], files: Sequence[Path], names: Names,
            warnings: Sequence[str] = (), extra: str = "") -> str:
-    rows = [[domain_of(g.domain), label_of(g.label), budget_text(g), len(g.runs),
+    rows = [[names.domain(g.domain), names.label(g.label), budget_text(g), len(g.runs),
              " ".join(map(str, g.seeds)), " ".join(r.run_id[:8] for r in g.runs)]
             for g in groups]
     listing = "\n".join(f"- [{f.name}]({f.name})" for f in files)
@@ -162,7 +161,7 @@ def _index(experiment: str, groups: Sequence[Group], files: Sequence[Path],
             + f"\n## Files\n\n{listing}\n")
 
 
-def _target_summary(df: pd.DataFrame, machine: str) -> str:
+def _target_summary(df: pd.DataFrame, machine: str, names: Names) -> str:
     """The README section of the time-to-target table: each target and who reached it."""
     lines = ["## Time to target", "",
              "Evaluations and wall time (`time/total_s`) until the final-archive QD-score first "
@@ -171,38 +170,41 @@ def _target_summary(df: pd.DataFrame, machine: str) -> str:
              "and vs wall time: [qd_time_curves.png](qd_time_curves.png).", ""]
     for (domain, target), sub in df.groupby(["domain", "target"], sort=False):
         value = float(sub.iloc[0]["target_value"])
-        head = f"- {domain_of(domain)}, `{target}`"
+        head = f"- {names.domain(domain)}, `{target}`"
         if pd.isna(value):  # undefined in this domain
             lines.append(f"{head}: {sub.iloc[0]['target_definition']}")
             continue
-        who = ", ".join(f"{label_of(r['label'])} {int(r['n_reached'])}/{int(r['n_total'])}"
+        who = ", ".join(f"{names.label(r['label'])} {int(r['n_reached'])}/{int(r['n_total'])}"
                         for _, r in sub.iterrows())
         lines.append(f"{head} = {value:,.2f}: reached by {who}")
     return "\n".join(lines + ["", machine, ""])
 
 
 def _time_to_target(client, groups: Sequence[Group], specs: Sequence[TargetSpec], *,
-                    eval_curves, out: Path, title: str, grid_points: int
+                    eval_curves, out: Path, title: str, grid_points: int, names: Names
                     ) -> tuple[list[Path], pd.DataFrame, str]:
-    """Writes the time-to-target tables and the wall-time figure (``target=``)."""
+    """Writes the time-to-target tables and the wall-time figure (``target=``): each run's
+    crossings (``time_to_target_runs.csv``) once, and the group table from them."""
     histories = collect_histories(client, groups)
-    targets = resolve_targets(specs, groups=groups, histories=histories)
-    notes = [f"{domain_of(t.domain)}, target `{t.spec.text}`: {t.definition}."
+    targets = resolve_targets(specs, groups=groups, histories=histories, names=names)
+    notes = [f"{names.domain(t.domain)}, target `{t.spec.text}`: {t.definition}."
              for t in targets if not t.defined]
     for n in notes:
         log.warning("%s", n)
     runs = [r for g in groups for r in g.runs]
     machine = machine_note(runs)
-    df = time_to_target_table(targets, groups=groups, histories=histories)
+    crossings = crossings_frame(targets, groups=groups, histories=histories)
+    df = time_to_target_table(targets, groups=groups, histories=histories, crossings=crossings)
     files = _write_table(df, time_to_target_markdown(df, experiment=title, machine=machine,
-                                                     notes=notes), out, "time_to_target")
-    crossings_frame(targets, groups=groups, histories=histories).to_csv(
-        out / "time_to_target_runs.csv", index=False)
+                                                     notes=notes, names=names),
+                         out, "time_to_target")
+    crossings.to_csv(out / "time_to_target_runs.csv", index=False)
     files.append(out / "time_to_target_runs.csv")
     wall = time_curves(histories, groups=groups, grid_points=grid_points)
     files.append(plot_time_curves(out / "qd_time_curves.png", eval_curves=eval_curves,
                                   wall_curves=wall, targets=targets,
-                                  title=f"QD-score vs evaluations and wall time ({title})"))
+                                  title=f"QD-score vs evaluations and wall time ({title})",
+                                  names=names))
     time_curves_frame(wall).to_csv(out / "qd_time_curves.csv", index=False)
     files.append(out / "qd_time_curves.csv")
     return files, df, machine
@@ -247,8 +249,10 @@ def build_report(cfg: DictConfig, *, client=None) -> ReportOutcome:
     if not runs:
         raise LookupError(f"no FINISHED job runs in MLflow experiment(s) {title}")
     pool = bool(cfg.pool_budgets)
+    names = Names.of(runs)  # this report's labels and order: from its runs only
     groups = group_runs(runs, domains=list(cfg.domains), algos=list(cfg.algos),
-                        domain_order=list(cfg.domain_order), split_budgets=not pool)
+                        domain_order=list(cfg.domain_order), split_budgets=not pool,
+                        names=names)
     warnings = mixed_budget_warnings(runs, pooled=pool)
     for w in warnings:
         log.warning("%s", w)
@@ -264,11 +268,12 @@ def build_report(cfg: DictConfig, *, client=None) -> ReportOutcome:
 
     files: list[Path] = []
     qd = qd_table(groups)
-    files += _write_table(qd, qd_markdown(qd, experiment=title, warnings=warnings), out, "qd_table")
+    files += _write_table(qd, qd_markdown(qd, experiment=title, warnings=warnings, names=names),
+                          out, "qd_table")
     sig = significance_table(groups, alpha=float(cfg.alpha))
     files += _write_table(sig, significance_markdown(
-        sig, experiment=title, alpha=float(cfg.alpha), skipped=incomparable_pairs(groups)),
-        out, "significance")
+        sig, experiment=title, alpha=float(cfg.alpha), skipped=incomparable_pairs(groups),
+        names=names), out, "significance")
     sur = logged_surrogate_table(groups, measure_names={d: i.measure_names
                                                         for d, i in infos.items()})
     files += _write_table(sur, surrogate_markdown(
@@ -277,11 +282,13 @@ def build_report(cfg: DictConfig, *, client=None) -> ReportOutcome:
              "its final surrogate on the last batch of scenarios it chose (before training on "
              "them). Objective MAE in the objective's units (regularized objective). The "
              "paper's cross-run procedure (App. B.1) is `python -m sasgen.report."
-             "surrogate_table`."), out, "surrogate_logged")
+             "surrogate_table`.", names=names,
+        objective_units={d: i.objective_unit for d, i in infos.items()}),
+        out, "surrogate_logged")
 
     curves = collect_curves(client, groups, grid_points=int(cfg.grid_points))
     files.append(plot_curves(curves, out / "qd_curves.png",
-                             title=f"QD-score vs evaluations ({title})"))
+                             title=f"QD-score vs evaluations ({title})", names=names))
     curves_frame(curves).to_csv(out / "qd_curves.csv", index=False)
     files.append(out / "qd_curves.csv")
     at = [int(n) for n in cfg.get("at_evals", [])]
@@ -291,28 +298,30 @@ def build_report(cfg: DictConfig, *, client=None) -> ReportOutcome:
     if specs:
         more, ttt, machine = _time_to_target(client, groups, specs, eval_curves=curves,
                                              out=out, title=title,
-                                             grid_points=int(cfg.grid_points))
+                                             grid_points=int(cfg.grid_points), names=names)
         files += more
-        summary = _target_summary(ttt, machine)
+        summary = _target_summary(ttt, machine, names)
 
     panels = heatmap_panels(client, groups, infos, how=str(cfg.heatmap_run))
     if panels:
         files.append(plot_heatmap_grid(panels, out / "heatmaps.png", scale=str(cfg.heatmap_scale),
-                                       title=f"Final archives ({title}, {cfg.heatmap_run} run)"))
+                                       title=f"Final archives ({title}, {cfg.heatmap_run} run)",
+                                       names=names))
         for domain in dict.fromkeys(p.domain for p in panels):
             sub = [p for p in panels if p.domain == domain]
             files.append(plot_heatmap_grid(sub, out / f"heatmaps_{domain}.png",
                                            scale=str(cfg.heatmap_scale),
-                                           title=f"Final archives, {domain_of(domain)}"))
+                                           title=f"Final archives, {names.domain(domain)}",
+                                           names=names))
         # The same heatmaps, each a link to its run's scenario explorer (sasgen.inspect.explore).
 
         files.append(write_heatmap_index(client, panels, groups, how=str(cfg.heatmap_run),
                                          path=out / "heatmaps.html", title=f"Final archives "
                                          f"({title}, {cfg.heatmap_run} run)",
                                          tracking_uri=str(cfg.tracking_uri),
-                                         scale=str(cfg.heatmap_scale)))
+                                         scale=str(cfg.heatmap_scale), names=names))
     index = out / "README.md"
-    index.write_text(_index(title, groups, files, warnings, summary))
+    index.write_text(_index(title, groups, files, names, warnings, summary))
     files.insert(0, index)
 
     run_id = None

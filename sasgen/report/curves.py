@@ -19,9 +19,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from sasgen.report.runs import Group, metric_history
+from sasgen.report.runs import BUILTIN_NAMES, Group, Names, metric_history
 from sasgen.report.stats import interpolate_curve, mean_se_curves
-from sasgen.report.tables import domain_of, label_of
 from sasgen.viz.figures import new_figure, save_figure, wrap_title
 
 __all__ = ["GroupCurve", "collect_curves", "curve_colors", "curves_frame", "curves_on_grid",
@@ -147,16 +146,17 @@ def curve_colors(curves: Sequence[GroupCurve]) -> dict[str, tuple]:
 
 
 def draw_curves(ax, curves: Sequence[GroupCurve], colors: Mapping[str, tuple], *,
-                xlabel: str = "evaluations", ylabel: str = "QD-score", title: str = "") -> None:
+                xlabel: str = "evaluations", ylabel: str = "QD-score", title: str = "",
+                names: Names = BUILTIN_NAMES) -> None:
     """Draws one panel: mean line, end dot and ±1 SE band of each curve (see
-    :func:`plot_curves`)."""
+    :func:`plot_curves`); the legend names each group by ``names``."""
     for c in curves:
         color = colors[c.label]
         ok = full_coverage(c)
         total = len(c.runs)
         n_text = f"n={c.full_n}" if c.full_n == total else f"n={c.full_n} of {total} runs"
         ax.plot(c.grid[ok], c.mean[ok], color=color, lw=1.8,
-                label=f"{label_of(c.label)} ({n_text})")
+                label=f"{names.label(c.label)} ({n_text})")
         if ok.any():
             last = np.flatnonzero(ok)[-1]
             ax.plot(c.grid[last], c.mean[last], "o", color=color, ms=3.5)
@@ -174,9 +174,10 @@ def draw_curves(ax, curves: Sequence[GroupCurve], colors: Mapping[str, tuple], *
 
 def plot_curves(
     curves: Sequence[GroupCurve], path: str | os.PathLike, *, ylabel: str = "QD-score",
-    title: str = "",
+    title: str = "", names: Names = BUILTIN_NAMES,
 ) -> Path:
-    """One panel per domain: mean line and ±1 SE band per group (paper-style curves).
+    """One panel per domain: mean line and ±1 SE band per group (paper-style curves), named
+    by ``names`` (the report's, :meth:`~sasgen.report.runs.Names.of` its runs).
 
     A line is drawn only where all of its group's runs with a history cover the point (see
     :func:`full_coverage`) and ends with a dot where fewer runs remain; its legend entry gives
@@ -188,7 +189,7 @@ def plot_curves(
     axes = fig.subplots(1, len(domains), squeeze=False)
     for ax, domain in zip(axes[0], domains):
         draw_curves(ax, [c for c in curves if c.domain == domain], colors, ylabel=ylabel,
-                    title=domain_of(domain))
+                    title=names.domain(domain), names=names)
     if title:
         fig.suptitle("\n".join(textwrap.wrap(title, max(40, 60 * len(domains)))), fontsize=11)
     fig.tight_layout()

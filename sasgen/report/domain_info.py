@@ -35,6 +35,8 @@ class DomainInfo:
         objective_range: ``(min, max)`` objective.
         objective_norm: N (the surrogate learns objective / N).
         objective_label: What the objective is, with its unit.
+        objective_unit: The objective's unit (``Objective.unit``; empty: none, or a run that
+            logged no ``facts.objective_unit`` and whose domain cannot be built here).
         domain: The built :class:`~sasgen.domains.Domain` (None when the config artifact is
             missing and the info came from the params).
     """
@@ -49,6 +51,7 @@ class DomainInfo:
     domain: Any = None
     objective_label: str = "objective"
     measure_labels: tuple[str, ...] = ()
+    objective_unit: str = ""
 
 
 def run_config(client, run_id: str) -> DictConfig:
@@ -88,13 +91,15 @@ def domain_info(client, run: RunRecord) -> DomainInfo:
                           dims=tuple(spec.dims), ranges=tuple(spec.ranges),
                           objective_range=domain.objective_range,
                           objective_norm=float(domain.objective_norm), domain=domain,
-                          objective_label=domain.objective.axis_label)
+                          objective_label=domain.objective.axis_label,
+                          objective_unit=domain.objective.unit)
     return _from_params(run)
 
 
 def _from_params(run: RunRecord) -> DomainInfo:
     """The domain's info from the run's params: the archive layout, and the domain's facts
-    (``facts.measures``, ``facts.objective``; :func:`sasgen.run.domain_facts`) where logged,
+    (``facts.measures``, ``facts.objective``, ``facts.objective_unit``;
+    :func:`sasgen.run.domain_facts`) where logged,
     else plain measure names."""
     dims = tuple(int(d) for d in run.param("domain.final_archive.dims"))
     ranges = tuple((float(lo), float(hi)) for lo, hi in run.param("domain.final_archive.ranges"))
@@ -108,4 +113,5 @@ def _from_params(run: RunRecord) -> DomainInfo:
                       measure_names=names, measure_labels=labels, dims=dims, ranges=ranges,
                       objective_range=run.objective_range,
                       objective_norm=float(run.param("domain.objective_norm", 1.0)),
-                      objective_label=str(run.param("facts.objective", "") or "objective"))
+                      objective_label=str(run.param("facts.objective", "") or "objective"),
+                      objective_unit=str(run.params.get("facts.objective_unit", "")))

@@ -16,7 +16,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from sasgen.report.heatmaps import ArchivePanel, heatmap_run_of, plot_heatmap_grid
-from sasgen.report.runs import Group, RunRecord
+from sasgen.report.runs import BUILTIN_NAMES, Group, Names, RunRecord
 
 __all__ = ["explorer_link", "write_heatmap_index"]
 
@@ -62,6 +62,7 @@ def write_heatmap_index(
     title: str,
     tracking_uri: str = "",
     scale: str = "range",
+    names: Names = BUILTIN_NAMES,
 ) -> Path:
     """Writes the clickable heatmap grid (see the module docstring).
 
@@ -74,6 +75,7 @@ def write_heatmap_index(
         title: Page title.
         tracking_uri: The tracking URI (see :func:`explorer_link`).
         scale: Colour scale of each heatmap, as in the grid.
+        names: The report's names of algorithms and domains (the heatmaps' titles).
     """
 
     shown = {(g.domain, g.label): heatmap_run_of(g, how) for g in groups}
@@ -91,7 +93,7 @@ def write_heatmap_index(
                     cells.append("<td></td>")
                     continue
                 png = plot_heatmap_grid([panel], Path(tmp) / f"{len(rows)}_{k}.png",
-                                        scale=scale)
+                                        scale=scale, names=names)
                 data = base64.b64encode(png.read_bytes()).decode("ascii")
                 img = (f'<img alt="final archive of run {html.escape(run.run_id)}" '
                        f'src="data:image/png;base64,{data}">')

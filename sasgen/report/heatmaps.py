@@ -21,8 +21,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from sasgen.report.runs import Group
-from sasgen.report.tables import domain_of, label_of
+from sasgen.report.runs import BUILTIN_NAMES, Group, Names
 from sasgen.viz.figures import new_figure, save_figure
 from sasgen.viz.heatmap import draw_projections
 
@@ -93,6 +92,7 @@ def plot_heatmap_grid(
     scale: str = "range",
     title: str = "",
     cmap: str = "magma",
+    names: Names = BUILTIN_NAMES,
 ) -> Path:
     """Saves a grid of heatmaps: one row per group label, one column per domain.
 
@@ -109,6 +109,7 @@ def plot_heatmap_grid(
             ``data`` (min/max of the column's archives).
         title: Figure title.
         cmap: Matplotlib colour map (the run heatmaps use ``magma``).
+        names: The report's names of algorithms and domains (the panels' titles).
 
     Raises:
         ValueError: On an unknown ``scale`` or no panels.
@@ -119,7 +120,7 @@ def plot_heatmap_grid(
     labels = list(dict.fromkeys(p.label for p in panels))
     if any(len(p.dims) > 2 for p in panels):
         return _plot_subfigures(panels, domains, labels, path, scale=scale, title=title,
-                                cmap=cmap)
+                                cmap=cmap, names=names)
     row_h = 3.0 if any(len(p.dims) == 2 for p in panels) else 1.8  # 1-D: a strip per run
     fig = new_figure(figsize=(4.2 * len(domains), row_h * len(labels) + 0.9),
                      layout="constrained")
@@ -135,7 +136,7 @@ def plot_heatmap_grid(
                 ax.set_axis_off()
                 continue
             mesh = _draw_heatmap(ax, hit[0], vmin=vmin, vmax=vmax, cmap=cmap)
-            ax.set_title(f"{label_of(label)} — {domain_of(domain)}\n{hit[0].caption}",
+            ax.set_title(f"{names.label(label)} — {names.domain(domain)}\n{hit[0].caption}",
                          fontsize=8)
         if mesh is not None:
             cb = fig.colorbar(mesh, ax=list(axes[:, c]), location="bottom", shrink=0.8,
@@ -165,7 +166,8 @@ def _draw_heatmap(ax, p: ArchivePanel, *, vmin: float, vmax: float, cmap: str):
 
 
 def _plot_subfigures(panels: Sequence[ArchivePanel], domains: list[str], labels: list[str],
-                     path: str | os.PathLike, *, scale: str, title: str, cmap: str) -> Path:
+                     path: str | os.PathLike, *, scale: str, title: str, cmap: str,
+                     names: Names) -> Path:
     """:func:`plot_heatmap_grid` when an archive has 3+ measures: one sub-figure per (label,
     domain) cell, the max-projections of such an archive, the heatmap of the others."""
     n = max(len(p.dims) for p in panels)
@@ -182,7 +184,8 @@ def _plot_subfigures(panels: Sequence[ArchivePanel], domains: list[str], labels:
             if not hit:
                 continue
             p = hit[0]
-            sub.suptitle(f"{label_of(label)} — {domain_of(domain)}\n{p.caption}", fontsize=8)
+            sub.suptitle(f"{names.label(label)} — {names.domain(domain)}\n{p.caption}",
+                         fontsize=8)
             if len(p.dims) > 2:
                 draw_projections(sub, archive_grid(p.archive, p.dims), p.ranges,
                                  measure_names=p.measure_names, objective_name=p.objective_label,

@@ -12,22 +12,22 @@ import dataclasses
 import math
 import os
 import tempfile
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
+from types import MappingProxyType
 from typing import Any
 
 import numpy as np
 import yaml
 
+from sasgen.algorithms.registry import BUILTINS
+
 __all__ = [
-    "ALGO_LABELS",
-    "ALGO_ORDER",
-    "ALGO_RANKS",
-    "DOMAIN_LABELS",
+    "BUILTIN_NAMES",
     "REPORT_TAG",
     "Group",
+    "Names",
     "RunRecord",
-    "algo_order",
     "client_for",
     "download_artifact",
     "fetch_runs",
@@ -38,21 +38,6 @@ __all__ = [
 
 #: Tag that marks the runs written by the report commands (never read back as job runs).
 REPORT_TAG = "sasgen.report"
-
-#: The built-in algorithms in the paper's order, and their labels: the classes' own
-#: ``report_rank`` and ``label`` (sasgen/algorithms/; tests/algorithms/test_registry.py checks
-#: that they agree), kept here so that a report needs no algorithm code.
-ALGO_ORDER = ("dsas", "sas", "cma_mae", "map_elites", "random")
-ALGO_LABELS = {"dsas": "DSAS", "sas": "SAS", "cma_mae": "CMA-MAE", "map_elites": "MAP-Elites",
-               "random": "Random Search"}
-#: Ranks of the algorithms from outside the package in the runs read so far: each run's
-#: ``facts.algo_rank`` param (its class's ``report_rank``); their labels, its
-#: ``facts.algo_label`` (the class's ``label``), join :data:`ALGO_LABELS`. Ranked ones follow
-#: the built-ins by rank, the others alphabetically.
-ALGO_RANKS: dict[str, float] = {}
-#: Titles of the domains of the runs read so far: each run's ``domain.label`` param (a domain's
-#: title is the domain's own fact; reports show the name where a run logged none).
-DOMAIN_LABELS: dict[str, str] = {}
 
 
 def client_for(uri: str, *, must_exist: bool = False):
@@ -263,9 +248,6 @@ def fetch_runs(
         if (domains and domain not in domains) or (algos and algo not in algos):
             continue
         seed = tags.get("seed", r.data.params.get("seed", "0"))
-        if r.data.params.get("domain.label"):
-            DOMAIN_LABELS[domain] = r.data.params["domain.label"]
-        _note_algorithm(algo, r.data.params)
         out.append(RunRecord(
             run_id=r.info.run_id, experiment_id=r.info.experiment_id,
             name=r.info.run_name or "", algo=algo, domain=domain, seed=int(seed),
@@ -275,23 +257,79 @@ def fetch_runs(
     return out
 
 
-def _note_algorithm(algo: str, params: dict[str, str]) -> None:
-    """Records the label and the rank an algorithm from outside the package logged."""
-    if algo in ALGO_ORDER:
-        return
-    if params.get("facts.algo_label"):
-        ALGO_LABELS[algo] = params["facts.algo_label"]
-    rank = _parse_param(params["facts.algo_rank"]) if "facts.algo_rank" in params else None
-    if isinstance(rank, (int, float)) and math.isfinite(rank):
-        ALGO_RANKS[algo] = float(rank)
+@dataclasses.dataclass(frozen=True)
+class Names:
+    """How one report names and orders its algorithms and domains, read from its own runs
+    (:meth:`of`), so that nothing one report reads carries over to the next.
+
+    The built-in algorithms keep the labels and the order of
+    :data:`~sasgen.algorithms.registry.BUILTINS`; an algorithm from outside the package is
+    named and ranked by what its runs logged: ``facts.algo_label`` and ``facts.algo_rank``,
+    its class's ``label`` and ``report_rank`` (:func:`sasgen.run.algorithm_facts`). Ranked ones
+    follow the built-ins by rank, the others alphabetically; an algorithm without a label is
+    shown by its name. A domain is titled by its runs' ``domain.label`` (its name where they
+    logged none).
+
+    Attributes:
+        algo_labels: Label per algorithm from outside the package.
+        algo_ranks: Rank per algorithm from outside the package.
+        domain_labels: Title per domain.
+    """
+
+    algo_labels: Mapping[str, str] = dataclasses.field(default_factory=dict)
+    algo_ranks: Mapping[str, float] = dataclasses.field(default_factory=dict)
+    domain_labels: Mapping[str, str] = dataclasses.field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        for name in ("algo_labels", "algo_ranks", "domain_labels"):
+            object.__setattr__(self, name, MappingProxyType(dict(getattr(self, name))))
+
+    @classmethod
+    def of(cls, runs: Iterable[RunRecord]) -> Names:
+        """The names the runs logged (where runs disagree, the last one read wins)."""
+        builtin = {b.name for b in BUILTINS}
+        labels: dict[str, str] = {}
+        ranks: dict[str, float] = {}
+        domains: dict[str, str] = {}
+        for r in runs:
+            if r.params.get("domain.label"):
+                domains[r.domain] = r.params["domain.label"]
+            if r.algo in builtin:
+                continue
+            if r.params.get("facts.algo_label"):
+                labels[r.algo] = r.params["facts.algo_label"]
+            rank = r.param("facts.algo_rank")
+            if isinstance(rank, (int, float)) and not isinstance(rank, bool) \
+                    and math.isfinite(rank):
+                ranks[r.algo] = float(rank)
+        return cls(algo_labels=labels, algo_ranks=ranks, domain_labels=domains)
+
+    def algo(self, algo: str) -> str:
+        """Display name of an algorithm (``cma_mae`` -> ``CMA-MAE``)."""
+        return _BUILTIN_LABELS.get(algo) or self.algo_labels.get(algo, algo)
+
+    def label(self, label: str) -> str:
+        """Display name of a group label (``cma_mae (reg_coeff=0.0)`` ->
+        ``CMA-MAE (reg_coeff=0.0)``)."""
+        algo, _, rest = label.partition(" ")
+        return f"{self.algo(algo)} {rest}".strip()
+
+    def domain(self, domain: str) -> str:
+        """Title of a domain."""
+        return self.domain_labels.get(domain, domain)
+
+    def order(self) -> tuple[str, ...]:
+        """The preferred order of the algorithms: the built-ins, then those from outside with
+        a rank, by rank (the rest follow alphabetically, :func:`group_runs`)."""
+        ranked = sorted((a for a in self.algo_ranks if a not in _BUILTIN_LABELS),
+                        key=lambda a: (self.algo_ranks[a], a))
+        return (*_BUILTIN_LABELS, *ranked)
 
 
-def algo_order() -> tuple[str, ...]:
-    """The preferred order of the algorithms: the built-ins (:data:`ALGO_ORDER`), then those
-    from outside with a rank (:data:`ALGO_RANKS`), by rank; the rest follow alphabetically."""
-    ranked = sorted((a for a in ALGO_RANKS if a not in ALGO_ORDER),
-                    key=lambda a: (ALGO_RANKS[a], a))
-    return (*ALGO_ORDER, *ranked)
+#: The built-in algorithms' labels, in their order.
+_BUILTIN_LABELS = {b.name: b.label for b in BUILTINS}
+#: The names of a report that read no run: the built-in algorithms' labels only.
+BUILTIN_NAMES = Names()
 
 
 def _order(values: Iterable[str], preferred: Sequence[str], explicit: Sequence[str]) -> list[str]:
@@ -354,6 +392,7 @@ def group_runs(
     algos: Sequence[str] = (),
     split_budgets: bool = True,
     domain_order: Sequence[str] = (),
+    names: Names | None = None,
 ) -> list[Group]:
     """Groups runs by (domain, label, budget), in the paper's algorithm order and the given
     domain order.
@@ -366,15 +405,17 @@ def group_runs(
         runs: Job runs.
         domains: Explicit domain order and filter (default: all).
         domain_order: Preferred order of the domains present (then alphabetical).
-        algos: Explicit algorithm order (default: :func:`algo_order`, then alphabetical).
+        algos: Explicit algorithm order (default: :meth:`Names.order`, then alphabetical).
         split_budgets: False: pool the budgets of a (domain, label) into one group (see
             :func:`mixed_budget_warnings` for the warning that must go with it).
+        names: The report's names (default: :meth:`Names.of` the runs).
     """
+    preferred = (names or Names.of(runs)).order()
     several = split_budgets and len({r.budget for r in runs}) > 1
     groups: list[Group] = []
     for domain in _order((r.domain for r in runs), domain_order, domains):
         in_domain = [r for r in runs if r.domain == domain]
-        for algo in _order((r.algo for r in in_domain), algo_order(), algos):
+        for algo in _order((r.algo for r in in_domain), preferred, algos):
             labels = sorted({r.label for r in in_domain if r.algo == algo})
             for label in labels:
                 members = [r for r in in_domain if r.label == label]

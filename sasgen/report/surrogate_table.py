@@ -32,6 +32,7 @@ from sasgen.report.domain_info import DomainInfo, domain_info
 from sasgen.report.publish import log_report_run
 from sasgen.report.runs import (
     Group,
+    Names,
     RunRecord,
     client_for,
     download_artifact,
@@ -173,8 +174,9 @@ def build_surrogate_table(
     runs = fetch_runs(client, experiments, domains=list(cfg.domains), algos=list(cfg.algos),
                       group_by=list(cfg.group_by))
     runs = [r for r in runs if _has_surrogate(client, r)]
+    names = Names.of(runs)
     groups = [g for g in group_runs(runs, domains=list(cfg.domains), algos=list(cfg.algos),
-                                       domain_order=list(cfg.domain_order))
+                                       domain_order=list(cfg.domain_order), names=names)
               if len(g.runs) >= 2]
     if not groups:
         raise LookupError(f"no algorithm/domain in {title} has two finished runs with "
@@ -201,7 +203,8 @@ def build_surrogate_table(
              "regularized objective / N and the measures). Mean ± SE over the pairs (n); "
              "objective MAE in the objective's units; cell hit = fraction of predictions in "
              "their true final-archive cell; Manhattan distance between predicted and true "
-             "cells."))
+             "cells.", names=names,
+        objective_units={d: i.objective_unit for d, i in infos.items()}))
     table.to_csv(files[1], index=False)
     pairs.to_csv(files[2], index=False)
     run_id = None

@@ -14,7 +14,7 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 import pandas as pd
 
-from sasgen.report.runs import ALGO_LABELS, DOMAIN_LABELS, Group
+from sasgen.report.runs import BUILTIN_NAMES, Group, Names
 from sasgen.report.stats import holm, mean_se, welch
 
 __all__ = [
@@ -42,16 +42,6 @@ _QD_METRICS = (
     ("archive/num_elites", "num_elites"),
     ("evals/total", "evals"),
 )
-
-
-def label_of(label: str) -> str:
-    """Display name of a group label (``cma_mae (reg_coeff=0.0)`` -> ``CMA-MAE (reg_coeff=0.0)``)."""
-    algo, _, rest = label.partition(" ")
-    return f"{ALGO_LABELS.get(algo, algo)} {rest}".strip()
-
-
-def domain_of(domain: str) -> str:
-    return DOMAIN_LABELS.get(domain, domain)
 
 
 def budget_text(group: Group) -> str:
@@ -127,12 +117,13 @@ def qd_table(groups: Sequence[Group]) -> pd.DataFrame:
     return pd.DataFrame(rows, columns=cols)
 
 
-def _pivot(df: pd.DataFrame, mean: str, se: str, digits: int, with_n: bool) -> str:
+def _pivot(df: pd.DataFrame, mean: str, se: str, digits: int, with_n: bool,
+           names: Names) -> str:
     domains = list(dict.fromkeys(df["domain"]))
     labels = list(dict.fromkeys(df["label"]))
     rows = []
     for label in labels:
-        row: list[object] = [label_of(label)]
+        row: list[object] = [names.label(label)]
         for d in domains:
             hit = df[(df["label"] == label) & (df["domain"] == d)]
             if hit.empty:
@@ -142,16 +133,18 @@ def _pivot(df: pd.DataFrame, mean: str, se: str, digits: int, with_n: bool) -> s
             text = fmt_mean_se(float(h[mean]), float(h[se]), digits)
             row.append(f"{text} (n={int(h['n'])})" if with_n else text)
         rows.append(row)
-    return markdown_table(["Algorithm"] + [domain_of(d) for d in domains], rows)
+    return markdown_table(["Algorithm"] + [names.domain(d) for d in domains], rows)
 
 
-def qd_markdown(df: pd.DataFrame, *, experiment: str, warnings: Sequence[str] = ()) -> str:
+def qd_markdown(df: pd.DataFrame, *, experiment: str, warnings: Sequence[str] = (),
+                names: Names = BUILTIN_NAMES) -> str:
     """Markdown of :func:`qd_table`: the Table 2-style pivot, the normalized pivot, all columns.
 
     Args:
         df: The QD table.
         experiment: Title.
         warnings: Lines shown as warnings above the tables (e.g. mixed budgets).
+        names: The report's names of algorithms and domains (:meth:`Names.of` its runs).
     """
     parts = [
         f"# QD-score at the end of the runs ({experiment})\n",
@@ -160,15 +153,16 @@ def qd_markdown(df: pd.DataFrame, *, experiment: str, warnings: Sequence[str] = 
         "final-archive elites (offset 0). Normalized QD-score = QD / (cells · (max_obj − "
         "min_obj)), cells and objective range from each run's config.\n",
         "## QD-score (paper Table 2 / 3)\n",
-        _pivot(df, "qd_mean", "qd_se", 2, True),
+        _pivot(df, "qd_mean", "qd_se", 2, True, names),
         "\n## Normalized QD-score\n",
-        _pivot(df, "norm_qd_mean", "norm_qd_se", 4, False),
+        _pivot(df, "norm_qd_mean", "norm_qd_se", 4, False, names),
         "\n## All final metrics\n",
     ]
     rows = []
     for _, r in df.iterrows():
         rows.append([
-            domain_of(r["domain"]), label_of(r["label"]), int(r["n"]), r["seeds"], r["budget"],
+            names.domain(r["domain"]), names.label(r["label"]), int(r["n"]), r["seeds"],
+            r["budget"],
             fmt_mean_se(r["qd_mean"], r["qd_se"], 2),
             fmt_mean_se(r["norm_qd_mean"], r["norm_qd_se"], 4),
             fmt_mean_se(r["coverage_mean"], r["coverage_se"], 4),
@@ -241,7 +235,8 @@ def _fmt_p(p: float) -> str:
 
 
 def significance_markdown(df: pd.DataFrame, *, experiment: str, alpha: float,
-                          skipped: Sequence[tuple[str, str, str]] = ()) -> str:
+                          skipped: Sequence[tuple[str, str, str]] = (),
+                          names: Names = BUILTIN_NAMES) -> str:
     """Markdown of :func:`significance_table`, one table per domain.
 
     Args:
@@ -249,6 +244,7 @@ def significance_markdown(df: pd.DataFrame, *, experiment: str, alpha: float,
         experiment: Title.
         alpha: Significance level.
         skipped: Pairs left out because their budgets differ (:func:`incomparable_pairs`).
+        names: The report's names of algorithms and domains.
     """
     parts = [f"# Pairwise Welch t-tests on the final QD-score ({experiment})\n",
              "scipy.stats.ttest_ind(equal_var=False); t > 0: A has the higher mean. p (Holm): "
@@ -256,19 +252,19 @@ def significance_markdown(df: pd.DataFrame, *, experiment: str, alpha: float,
              "runs in a group: –. Only groups of the same budget are compared.\n"]
     for domain in dict.fromkeys(df["domain"]):
         sub = df[df["domain"] == domain]
-        rows = [[label_of(r["a"]), label_of(r["b"]), f"{int(r['n_a'])} / {int(r['n_b'])}",
+        rows = [[names.label(r["a"]), names.label(r["b"]), f"{int(r['n_a'])} / {int(r['n_b'])}",
                  f"{r['diff']:.2f}" if math.isfinite(r["diff"]) else "–",
                  f"{r['t']:.2f}" if math.isfinite(r["t"]) else "–",
                  _fmt_p(r["p"]), _fmt_p(r["p_holm"]), "*" if r["significant"] else ""]
                 for _, r in sub.iterrows()]
-        parts += [f"## {domain_of(domain)}\n",
+        parts += [f"## {names.domain(domain)}\n",
                   markdown_table(["A", "B", "n (A / B)", "mean A − mean B", "t", "p",
                                   "p (Holm)", ""], rows)]
     if df.empty:
         parts.append("(no domain has two groups of the same budget to compare)\n")
     if skipped:
         parts.append("## Not compared (different or pooled budgets)\n")
-        parts.append("".join(f"- {domain_of(d)}: {label_of(a)} vs {label_of(b)}\n"
+        parts.append("".join(f"- {names.domain(d)}: {names.label(a)} vs {names.label(b)}\n"
                              for d, a, b in skipped))
     return "\n".join(parts)
 
@@ -337,22 +333,43 @@ def _measure_count(df: pd.DataFrame) -> int:
     return sum(1 for c in df.columns if re.fullmatch(r"measure_\d+", str(c)))
 
 
-def surrogate_markdown(df: pd.DataFrame, *, title: str, note: str) -> str:
-    """Markdown of a surrogate error table (logged or cross-run): Table 1 columns + cells."""
+def surrogate_markdown(df: pd.DataFrame, *, title: str, note: str, names: Names = BUILTIN_NAMES,
+                       objective_units: Mapping[str, str] | None = None) -> str:
+    """Markdown of a surrogate error table (logged or cross-run): Table 1 columns + cells.
+
+    Args:
+        df: The table.
+        title: Its title.
+        note: The paragraph under the title.
+        names: The report's names of algorithms and domains.
+        objective_units: The unit of each domain's objective (``Objective.unit``, as the runs
+            logged it: :attr:`~sasgen.report.domain_info.DomainInfo.objective_unit`). A unit
+            that every row's domain shares is the objective column's
+            (``objective MAE (s)``); domains of different units give each cell its own; no
+            unit, no unit.
+    """
     def ms(r: pd.Series, prefix: str, digits: int = 4) -> str:
         return fmt_mean_se(float(r[f"{prefix}_mean"]), float(r[f"{prefix}_se"]), digits)
+
+    units = {d: str((objective_units or {}).get(d) or "") for d in dict.fromkeys(df["domain"])}
+    shared = set(units.values())
+    header_unit = next(iter(shared)) if len(shared) == 1 else ""
+
+    def objective_cell(r: pd.Series) -> str:
+        text, unit = ms(r, "mae_objective", 3), units[r["domain"]]
+        return f"{text} {unit}" if len(shared) > 1 and unit and text != "–" else text
 
     count = _measure_count(df)
     rows = []
     for _, r in df.iterrows():
         rows.append([
-            domain_of(r["domain"]), label_of(r["label"]), int(r["n"]),
-            ms(r, "mae_objective", 3),
+            names.domain(r["domain"]), names.label(r["label"]), int(r["n"]), objective_cell(r),
             *(f"{r[f'measure_{i}']}: {ms(r, f'mae_measure_{i}')}"
               if isinstance(r[f"measure_{i}"], str) else "–" for i in range(1, count + 1)),
             ms(r, "cell_hit", 3), ms(r, "manhattan", 2),
         ])
-    body = markdown_table(["Domain", "Algorithm", "n", "objective MAE (s)",
+    objective = f"objective MAE ({header_unit})" if header_unit else "objective MAE"
+    body = markdown_table(["Domain", "Algorithm", "n", objective,
                            *(f"measure {i} MAE" for i in range(1, count + 1)), "cell hit",
                            "Manhattan distance"], rows)
     if df.empty:

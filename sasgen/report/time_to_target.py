@@ -55,9 +55,9 @@ from sasgen.report.curves import (
     curves_on_grid,
     draw_curves,
 )
-from sasgen.report.runs import Group, RunRecord, metric_history
+from sasgen.report.runs import BUILTIN_NAMES, Group, Names, RunRecord, metric_history
 from sasgen.report.stats import mean_se
-from sasgen.report.tables import budget_text, domain_of, label_of, markdown_table
+from sasgen.report.tables import budget_text, markdown_table
 from sasgen.viz.figures import new_figure, save_figure
 
 __all__ = [
@@ -209,7 +209,8 @@ def _budget_at_least(run: RunRecord, hist: RunHistory, evals: int) -> bool:
 
 
 def resolve_target(spec: TargetSpec, *, domain: str, groups: Sequence[Group],
-                   histories: Mapping[str, RunHistory] | None = None) -> Target:
+                   histories: Mapping[str, RunHistory] | None = None,
+                   names: Names = BUILTIN_NAMES) -> Target:
     """The target's value in one domain.
 
     Args:
@@ -217,6 +218,7 @@ def resolve_target(spec: TargetSpec, *, domain: str, groups: Sequence[Group],
         domain: The domain.
         groups: The domain's groups.
         histories: Run histories by run id (needed for ``group@evaluations``).
+        names: The report's names of algorithms and domains (the definition's words).
 
     Raises:
         ValueError: As :func:`reference_group`; or ``@`` without histories.
@@ -226,9 +228,9 @@ def resolve_target(spec: TargetSpec, *, domain: str, groups: Sequence[Group],
                       definition=f"fixed QD-score {spec.value:g}")
     group = reference_group(str(spec.reference), groups)
     if group is None:
-        return Target(spec=spec, domain=domain, value=math.nan,
-                      definition=f"undefined: no group {spec.reference!r} in {domain_of(domain)}")
-    name = label_of(group.label)
+        return Target(spec=spec, domain=domain, value=math.nan, definition=(
+            f"undefined: no group {spec.reference!r} in {names.domain(domain)}"))
+    name = names.label(group.label)
     if spec.at_evals is None:
         mean, _, n = mean_se(group.values(QD_KEY))
         return Target(spec=spec, domain=domain, value=mean,
@@ -251,7 +253,8 @@ def resolve_target(spec: TargetSpec, *, domain: str, groups: Sequence[Group],
 
 
 def resolve_targets(specs: Sequence[TargetSpec], *, groups: Sequence[Group],
-                    histories: Mapping[str, RunHistory] | None = None) -> list[Target]:
+                    histories: Mapping[str, RunHistory] | None = None,
+                    names: Names = BUILTIN_NAMES) -> list[Target]:
     """Every target in every domain of ``groups`` (domain order, then ``specs`` order).
 
     Raises:
@@ -261,7 +264,7 @@ def resolve_targets(specs: Sequence[TargetSpec], *, groups: Sequence[Group],
     check_references(specs, groups=groups)
     domains = list(dict.fromkeys(g.domain for g in groups))
     return [resolve_target(spec, domain=d, groups=[g for g in groups if g.domain == d],
-                           histories=histories) for d in domains for spec in specs]
+                           histories=histories, names=names) for d in domains for spec in specs]
 
 
 def check_references(specs: Sequence[TargetSpec], *, groups: Sequence[Group]) -> None:
@@ -440,7 +443,8 @@ def break_even(*, evals: float, other: float, ref_evals: float, ref_other: float
 
 
 def time_to_target_table(targets: Sequence[Target], *, groups: Sequence[Group],
-                         histories: Mapping[str, RunHistory]) -> pd.DataFrame:
+                         histories: Mapping[str, RunHistory],
+                         crossings: pd.DataFrame | None = None) -> pd.DataFrame:
     """One row per (domain, target, group): n reached / n total and mean ± SE of the
     evaluations and seconds to target over the runs that reached it (``seconds_n``: those of
     them with a logged time). Means are nan where no run reached it.
@@ -449,8 +453,12 @@ def time_to_target_table(targets: Sequence[Target], *, groups: Sequence[Group],
     also gets its break-even evaluation cost against it (:func:`break_even` on the group means
     of the evaluations and of the seconds outside real evaluations): the simulator speed at
     which the two would reach the target at the same time. ``eval_cost_s`` is the measured
-    seconds per real evaluation of the group's runs up to the target."""
-    runs = crossings_frame(targets, groups=groups, histories=histories)
+    seconds per real evaluation of the group's runs up to the target.
+
+    ``crossings``: :func:`crossings_frame` of the same targets, groups and histories, where the
+    caller has it already (the report writes it too); computed here otherwise."""
+    runs = (crossings if crossings is not None
+            else crossings_frame(targets, groups=groups, histories=histories))
     rows = []
     for t in targets:
         ref = (reference_group(str(t.spec.reference), [g for g in groups if g.domain == t.domain])
@@ -543,7 +551,7 @@ def _break_even_cell(r: pd.Series) -> str:
 
 
 def time_to_target_markdown(df: pd.DataFrame, *, experiment: str, machine: str,
-                            notes: Sequence[str] = ()) -> str:
+                            notes: Sequence[str] = (), names: Names = BUILTIN_NAMES) -> str:
     """Markdown of :func:`time_to_target_table`: one table per domain and target.
 
     Args:
@@ -551,6 +559,7 @@ def time_to_target_markdown(df: pd.DataFrame, *, experiment: str, machine: str,
         experiment: Title.
         machine: :func:`machine_note` of the runs (the footnote).
         notes: Extra lines (e.g. targets undefined in a domain).
+        names: The report's names of algorithms and domains.
     """
     parts = [
         f"# Time to target ({experiment})\n",
@@ -565,17 +574,18 @@ def time_to_target_markdown(df: pd.DataFrame, *, experiment: str, machine: str,
     for (domain, target), sub in df.groupby(["domain", "target"], sort=False):
         first = sub.iloc[0]
         value = float(first["target_value"])
-        parts.append(f"## {domain_of(domain)}: target `{target}`\n")
+        parts.append(f"## {names.domain(domain)}: target `{target}`\n")
         if not math.isfinite(value):
             parts.append(f"Target {first['target_definition']}.\n")
             continue
         parts.append(f"Target QD-score **{value:,.2f}**: {first['target_definition']}.\n")
-        rows = [[label_of(r["label"]), r["budget"], f"{int(r['n_reached'])} / {int(r['n_total'])}",
-                 *_cells(r)] for _, r in sub.iterrows()]
+        rows = [[names.label(r["label"]), r["budget"],
+                 f"{int(r['n_reached'])} / {int(r['n_total'])}", *_cells(r)]
+                for _, r in sub.iterrows()]
         headers = ["Algorithm", "budget", "reached", "evaluations to target", "seconds to target"]
         ref = sub[sub["break_even"] == "reference"]
         if len(ref):
-            name = label_of(ref.iloc[0]["label"])
+            name = names.label(ref.iloc[0]["label"])
             headers += ["s per real evaluation", f"sooner than {name} when an evaluation takes"]
             for row, (_, r) in zip(rows, sub.iterrows()):
                 cost = float(r["eval_cost_s"])
@@ -627,7 +637,8 @@ def _draw_targets(ax, targets: Sequence[Target]) -> None:
 
 def plot_time_curves(path: str | os.PathLike, *, eval_curves: Sequence[GroupCurve],
                      wall_curves: Sequence[GroupCurve], targets: Sequence[Target],
-                     ylabel: str = "QD-score", title: str = "") -> Path:
+                     ylabel: str = "QD-score", title: str = "",
+                     names: Names = BUILTIN_NAMES) -> Path:
     """One row per domain: QD-score against evaluations (left) and against wall time (right),
     mean ± SE band per group as in :func:`sasgen.report.curves.plot_curves`, targets as
     horizontal lines in both panels."""
@@ -641,7 +652,8 @@ def plot_time_curves(path: str | os.PathLike, *, eval_curves: Sequence[GroupCurv
                                    (row[1], wall_curves, "wall time (s, time/total_s)")):
             _draw_targets(ax, mine)
             draw_curves(ax, [c for c in curves if c.domain == domain], colors, xlabel=xlabel,
-                        ylabel=ylabel, title=f"{domain_of(domain)}, vs {xlabel.split(' (')[0]}")
+                        ylabel=ylabel, title=f"{names.domain(domain)}, vs {xlabel.split(' (')[0]}",
+                        names=names)
     if title:
         fig.suptitle("\n".join(textwrap.wrap(title, 100)), fontsize=11)
     fig.tight_layout()

@@ -14,6 +14,7 @@ from sasgen import plugins
 from sasgen.algorithms.base import AlgoSettings, algorithm_dependent_keys
 from sasgen.algorithms.registry import (
     BUILTIN_ALGORITHMS,
+    BUILTINS,
     algorithm_class,
     algorithm_settings,
     builtin_algorithm_classes,
@@ -22,6 +23,7 @@ from sasgen.assembly import validate
 from sasgen.checkpoint import config_fingerprint
 from sasgen.config import ConfigError
 from sasgen.domains import domain_class
+from sasgen.report.runs import Names, RunRecord
 
 NAMES = ("dsas", "sas", "cma_mae", "map_elites", "random")
 
@@ -107,27 +109,47 @@ def test_params_leave_out_what_the_algorithm_does_not_read():
 
 
 def test_the_reports_labels_and_order_are_the_classes():
-    from sasgen.report.runs import ALGO_LABELS, ALGO_ORDER
-
+    """The registry's one table of the built-ins (what a report names them by, without
+    importing them) says what the classes say."""
     classes = builtin_algorithm_classes()
-    assert tuple(NAMES) == ALGO_ORDER
+    assert tuple(b.name for b in BUILTINS) == NAMES
     assert [c.report_rank for c in classes] == sorted(c.report_rank for c in classes)
-    assert {name: c.label for name, c in zip(NAMES, classes)} == {
-        name: ALGO_LABELS[name] for name in NAMES}
+    assert [c.label for c in classes] == [b.label for b in BUILTINS]
+    assert Names().order() == NAMES
+    assert [Names().algo(n) for n in NAMES] == [c.label for c in classes]
 
 
-def test_an_outside_algorithm_is_labelled_and_ordered_from_its_logged_facts(monkeypatch):
+def _record(algo: str, params: dict) -> RunRecord:
+    """A run as the report reads it back: its params as MLflow holds them (strings)."""
+    return RunRecord(run_id=algo, experiment_id="0", name="", algo=algo, domain="d", seed=1,
+                     params={k: str(v) for k, v in params.items()}, metrics={}, tags={})
+
+
+def test_an_outside_algorithm_is_labelled_and_ordered_by_its_class():
+    """A run logs its class's label and rank (``algorithm_facts``); the report's names come
+    from its own runs, and nothing of them is left for the next report."""
     from sasgen.report import runs
+    from sasgen.run import algorithm_facts
 
-    monkeypatch.setattr(runs, "ALGO_LABELS", dict(runs.ALGO_LABELS))
-    monkeypatch.setattr(runs, "ALGO_RANKS", {})
-    runs._note_algorithm("walk", {"facts.algo_label": "Random walk", "facts.algo_rank": "5"})
-    runs._note_algorithm("hill", {"facts.algo_label": "Hill climb", "facts.algo_rank": "4.5"})
-    runs._note_algorithm("sas", {"facts.algo_label": "not this", "facts.algo_rank": "9"})
-    assert runs.ALGO_LABELS["walk"] == "Random walk" and runs.ALGO_LABELS["sas"] == "SAS"
-    assert runs.algo_order() == (*runs.ALGO_ORDER, "hill", "walk")
-    assert runs._order({"zeta", "walk", "dsas", "hill"}, runs.algo_order(), ()) == [
+    base = builtin_algorithm_classes()[-1]
+    walk = type("Walk", (base,), {"label": "Random walk", "report_rank": 5})
+    hill = type("Hill", (base,), {"label": "Hill climb", "report_rank": 4.5})
+    impostor = type("Impostor", (base,), {"label": "not this", "report_rank": 9})
+    records = [_record("walk", algorithm_facts(walk)), _record("hill", algorithm_facts(hill)),
+               _record("sas", algorithm_facts(impostor)), _record("zeta", {})]
+    names = Names.of(records)
+    assert names.algo("walk") == "Random walk" and names.label("hill (budget=40)") == (
+        "Hill climb (budget=40)")
+    assert names.algo("sas") == "SAS" and names.algo("zeta") == "zeta"
+    assert names.order() == (*NAMES, "hill", "walk")
+    assert runs._order({"zeta", "walk", "dsas", "hill"}, names.order(), ()) == [
         "dsas", "hill", "walk", "zeta"]
+    assert [g.algo for g in runs.group_runs(records)] == ["sas", "hill", "walk", "zeta"]
+    # the names belong to those runs: another report's (or none) knows nothing of them
+    assert Names.of([_record("walk", {})]).algo("walk") == "walk"
+    assert runs.BUILTIN_NAMES.algo("walk") == "walk" and runs.BUILTIN_NAMES.order() == NAMES
+    with pytest.raises(TypeError):
+        names.algo_labels["walk"] = "changed"  # read-only
 
 
 def test_the_fingerprint_types_the_algo_node():

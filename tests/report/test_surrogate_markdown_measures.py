@@ -4,7 +4,9 @@ The per-run table (:func:`~sasgen.report.tables.logged_surrogate_table`, the rep
 ``surrogate_logged.*``) and the cross-run one (:func:`~sasgen.report.surrogate_table.
 aggregate_pairs`, ``surrogate_table.*``) both go through
 :func:`~sasgen.report.tables.surrogate_markdown`. The paper's two measures give the output
-pinned here byte for byte; one and three measures give one and three columns.
+pinned here byte for byte; one and three measures give one and three columns. The objective's
+column carries the unit of the domain's objective (``Objective.unit``, logged as
+``facts.objective_unit``): seconds for the paper's domains.
 """
 
 from __future__ import annotations
@@ -19,15 +21,15 @@ from sasgen.report.tables import logged_surrogate_table, surrogate_markdown
 TELEOP = ("goal_distance", "variation")
 
 
-@pytest.fixture(autouse=True)
-def _plain_domain_names(monkeypatch):
-    """The tables title a domain by the label its runs logged (``DOMAIN_LABELS``, filled by
-    whatever report test fetched runs before): plain names here."""
-    import sasgen.report.tables
-
-    monkeypatch.setattr(sasgen.report.tables, "DOMAIN_LABELS", {})
+#: The objective's unit per domain (the paper's in seconds, the test domains' without one).
+UNITS = {"teleop": "s", "threemeasuredomain": "", "onemeasuredomain": ""}
 
 THREE = ("length", "mean_x", "mean_y")
+
+
+def _md(df: pd.DataFrame, title: str = "T", note: str = "N") -> str:
+    """The table's Markdown with the domains' objective units, as the report gives them."""
+    return surrogate_markdown(df, title=title, note=note, objective_units=UNITS)
 
 #: Final logged metrics of two seeds (measure MAEs by measure name).
 LOGGED = [
@@ -74,32 +76,32 @@ VALUES_2 = "0.6,0.09999999999999998,goal_distance,0.02,0.01,variation,0.003,0.00
 
 def test_two_measures_per_run_table_is_pinned():
     df = logged_surrogate_table([_group("teleop", TELEOP)], measure_names={"teleop": TELEOP})
-    assert surrogate_markdown(df, title="T", note="N") == f"# T\n\nN\n\n{HEADER_2}{ROW_2}"
+    assert _md(df) == f"# T\n\nN\n\n{HEADER_2}{ROW_2}"
     assert df.to_csv(index=False) == CSV_2 + "teleop,sas,sas,2," + VALUES_2
 
 
 def test_two_measures_cross_run_table_is_pinned():
     df = aggregate_pairs(_pairs("teleop", TELEOP), {"teleop": TELEOP})
-    assert surrogate_markdown(df, title="X", note="Y") == f"# X\n\nY\n\n{HEADER_2}{ROW_2}"
+    assert _md(df, "X", "Y") == f"# X\n\nY\n\n{HEADER_2}{ROW_2}"
     assert df.to_csv(index=False) == (CSV_2.replace(",n,", ",n,n_runs,")
                                       + "teleop,sas,sas,2,2," + VALUES_2)
 
 
 def test_empty_table_is_pinned():
     df = logged_surrogate_table([], measure_names={})
-    assert surrogate_markdown(df, title="E", note="N") == "# E\n\nN\n\n(no run with a surrogate)\n"
+    assert _md(df, "E") == "# E\n\nN\n\n(no run with a surrogate)\n"
     assert df.to_csv(index=False) == CSV_2
 
 
 def test_metric_names_stand_in_for_the_domain_facts():
     """Without the domain's names, the logged ``surrogate/mae_<measure>`` keys name them."""
     df = logged_surrogate_table([_group("teleop", TELEOP)])
-    assert surrogate_markdown(df, title="T", note="N") == f"# T\n\nN\n\n{HEADER_2}{ROW_2}"
+    assert _md(df) == f"# T\n\nN\n\n{HEADER_2}{ROW_2}"
 
 
 ROW_3 = ("| threemeasuredomain | SAS | 2 | 0.600 ± 0.100 | length: 0.2000 ± 0.1000 | "
          "mean_x: 0.3000 ± 0.1000 | mean_y: 0.4000 ± 0.1000 | 0.375 ± 0.125 | 2.50 ± 0.50 |\n")
-HEADER_3 = ("| Domain | Algorithm | n | objective MAE (s) | measure 1 MAE | measure 2 MAE | "
+HEADER_3 = ("| Domain | Algorithm | n | objective MAE | measure 1 MAE | measure 2 MAE | "
             "measure 3 MAE | cell hit | Manhattan distance |\n"
             "|---|---|---|---|---|---|---|---|---|\n")
 
@@ -111,7 +113,7 @@ def test_three_measures_get_three_columns(table):
         df = logged_surrogate_table([_group("threemeasuredomain", THREE)], measure_names=names)
     else:
         df = aggregate_pairs(_pairs("threemeasuredomain", THREE), names)
-    assert surrogate_markdown(df, title="T", note="N") == f"# T\n\nN\n\n{HEADER_3}{ROW_3}"
+    assert _md(df) == f"# T\n\nN\n\n{HEADER_3}{ROW_3}"
     assert list(df["measure_3"]) == ["mean_y"]
     assert df["mae_measure_3_mean"].iloc[0] == pytest.approx(0.4)
     assert list(df.columns[-4:]) == ["cell_hit_mean", "cell_hit_se", "manhattan_mean",
@@ -123,13 +125,29 @@ def test_domains_of_two_and_three_measures_share_a_table():
     groups = [_group("teleop", TELEOP), _group("threemeasuredomain", THREE)]
     df = logged_surrogate_table(groups, measure_names={"teleop": TELEOP,
                                                        "threemeasuredomain": THREE})
-    text = surrogate_markdown(df, title="T", note="N")
-    assert text == (f"# T\n\nN\n\n{HEADER_3}" + ROW_2.replace(" | 0.375", " | – | 0.375")
+    text = _md(df)
+    assert text == (f"# T\n\nN\n\n{HEADER_3}"
+                    + ROW_2.replace(" | 0.375", " | – | 0.375").replace("0.100 |", "0.100 s |")
                     + ROW_3)
 
 
 def test_one_measure_gets_one_column():
     df = logged_surrogate_table([_group("onemeasuredomain", ("length",))])
-    text = surrogate_markdown(df, title="T", note="N")
+    text = _md(df)
     assert "| measure 1 MAE | cell hit |" in text and "measure 2" not in text
     assert "| length: 0.2000 ± 0.1000 | 0.375 ± 0.125 |" in text
+
+
+def test_the_objective_column_takes_the_domains_unit():
+    """The header names the objective's unit, not seconds for every domain: a domain in metres
+    gets metres, one without a unit (or a table given no units) gets none."""
+    df = logged_surrogate_table([_group("teleop", TELEOP)], measure_names={"teleop": TELEOP})
+
+    def header(**kwargs) -> str:
+        return surrogate_markdown(df, title="T", note="N", **kwargs).split("\n")[4]
+
+    assert header(objective_units={"teleop": "s"}) == HEADER_2.split("\n")[0]
+    assert "| objective MAE (m) |" in header(objective_units={"teleop": "m"})
+    assert "| objective MAE |" in header(objective_units={"teleop": ""})
+    assert "| objective MAE |" in header()
+    assert "(s)" not in header()

@@ -29,8 +29,7 @@ from report_support import REPORT_EXPERIMENT, png_is_nontrivial
 
 from sasgen.report.config import ReportConfig, parse_args
 from sasgen.report.curves import curves_on_grid
-from sasgen.report.runs import Group, RunRecord, metric_history
-from sasgen.report.tables import domain_of
+from sasgen.report.runs import Group, Names, RunRecord, metric_history
 from sasgen.report.time_to_target import (
     CPU_COUNT_TAG,
     CPU_MODEL_TAG,
@@ -342,8 +341,11 @@ def test_report_writes_time_to_target(target_report, store):
             assert r["evals"] == hit[0] and r["seconds"] == pytest.approx(secs[hit[0]])
 
     md = (out / "time_to_target.md").read_text()
+    # the domain's title is the one its runs logged (domain.label)
+    logged = client.get_run(store.runs[("cma_mae", "teleop", 1)]).data.params["domain.label"]
+    title = Names(domain_labels={"teleop": logged}).domain("teleop")
     for target in ("cma_mae", "random@20", "0"):
-        assert f"## {domain_of('teleop')}: target `{target}`" in md
+        assert f"## {title}: target `{target}`" in md
     assert "CMA-MAE" in md and "Random Search" in md
     # the runs tag the machine their times were measured on (sasgen.run.machine_tags)
     from sasgen.threads import cpu_model
