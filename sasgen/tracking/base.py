@@ -11,7 +11,7 @@ from typing import Any
 
 log = logging.getLogger("sasgen")
 
-__all__ = ["Sink", "Tracker", "MemorySink", "JsonlSink", "flatten"]
+__all__ = ["RECORD_FILES", "Sink", "Tracker", "MemorySink", "JsonlSink", "flatten"]
 
 
 def flatten(d: dict, prefix: str = "") -> dict[str, Any]:
@@ -80,12 +80,45 @@ class MemorySink(Sink):
         return [(s, m[key]) for s, m in self.metrics if key in m]
 
 
+#: The files of a run's local record besides ``metrics.jsonl`` (:class:`JsonlSink`): what
+#: ``python -m sasgen.tracking.upload`` needs to rebuild the MLflow run from the folder alone.
+RECORD_FILES = {"params": "params.json", "tags": "tags.json", "artifacts": "artifacts.json"}
+
+
 class JsonlSink(Sink):
-    """Appends one JSON line per metrics call to ``path`` (a run's local metric record)."""
+    """A run's local record in its folder: one JSON line per metrics call in ``path``
+    (``metrics.jsonl``), and beside it the params, the tags and the list of artifacts the run
+    logged (:data:`RECORD_FILES`; each file rewritten whole, through a temporary file, at each
+    call). :mod:`sasgen.tracking.upload` turns the folder into an MLflow run, so a run made
+    with ``tracking.enabled=false`` or away from its store can still be tracked."""
 
     def __init__(self, path: str | os.PathLike) -> None:
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
+
+    def _merge(self, name: str, values: dict[str, Any]) -> None:
+        path = self.path.parent / RECORD_FILES[name]
+        data = json.loads(path.read_text()) if path.exists() else {}
+        data.update(values)
+        tmp = path.with_name(path.name + ".tmp")
+        tmp.write_text(json.dumps(data, indent=1, sort_keys=True) + "\n")
+        os.replace(tmp, path)
+
+    def log_params(self, params):
+        self._merge("params", {k: str(v) for k, v in params.items()})
+
+    def set_tags(self, tags):
+        self._merge("tags", {k: str(v) for k, v in tags.items()})
+
+    def log_artifact(self, path, artifact_path=None):
+        """Records ``path`` (relative to the run folder where it lies inside it) under its
+        artifact folder ``artifact_path``; the file stays where it is."""
+        path = Path(path).resolve()
+        try:
+            rel = str(path.relative_to(self.path.parent.resolve()))
+        except ValueError:
+            rel = str(path)
+        self._merge("artifacts", {rel: artifact_path or ""})
 
     def log_metrics(self, metrics, step):
         row = {"step": step}

@@ -169,6 +169,22 @@ def _mark_stale_runs(client, experiment: str) -> int:
     return marked
 
 
+def runs_tagged(uri: str, experiment: str, key: str, value: str) -> list[str]:
+    """The ids of the active runs of ``experiment`` in the store at ``uri`` whose tag ``key`` is
+    ``value`` (none when the store or the experiment does not exist yet)."""
+    from mlflow.tracking import MlflowClient
+
+    quiet_mlflow_loggers()
+    with _sqlite_init_lock(uri):
+        client = MlflowClient(tracking_uri=uri)
+        exp = _retry(client.get_experiment_by_name, experiment)
+    if exp is None:
+        return []
+    runs = _retry(client.search_runs, [exp.experiment_id],
+                  filter_string=f"tags.`{key}` = '{value}'")
+    return [r.info.run_id for r in runs]
+
+
 class MlflowSink(Sink):
     """Logs to one MLflow run through ``MlflowClient`` (no fluent global state).
 
