@@ -102,6 +102,10 @@ def help_text() -> str:
 #: that is a bad override (composition, the run folder), reported in one line.
 _task_started = False
 
+#: Whether the launch folder had an ``outputs/`` before Hydra made the run's folder in it: a
+#: rejected config removes an ``outputs/`` it leaves empty only when this launch created it.
+_outputs_existed = True
+
 
 @hydra.main(version_base="1.3", config_path=CONF_DIR, config_name="config")
 def experiment(cfg: DictConfig) -> float:
@@ -149,9 +153,10 @@ def experiment(cfg: DictConfig) -> float:
 
 def discard_rejected_run_folder(run_dir: Path) -> None:
     """Removes the folder Hydra made for a run whose config was rejected, when it holds only
-    Hydra's own files (``.hydra/``, the job's ``*.log``), and its dated parent folders left
-    empty under ``outputs/``: a rejected config leaves nothing behind. A folder with anything
-    else in it (a run's files, a user's) is kept."""
+    Hydra's own files (``.hydra/``, the job's ``*.log``), its dated parent folders left empty
+    under ``outputs/``, and ``outputs/`` itself when this launch created it and it is left
+    empty: a rejected config leaves nothing behind. A folder with anything else in it (a run's
+    files, a user's) is kept."""
     import shutil
 
     try:
@@ -170,6 +175,9 @@ def discard_rejected_run_folder(run_dir: Path) -> None:
             break
         parent.rmdir()
         parent = parent.parent
+    if (not _outputs_existed and parent.is_dir() and not any(parent.iterdir())
+            and parent.resolve() == (Path.cwd() / "outputs").resolve()):
+        parent.rmdir()  # the outputs/ this launch created
 
 
 def resume_command(task_overrides: list[str], run_dir: os.PathLike) -> str:
@@ -255,6 +263,8 @@ def main() -> None:
         return
     os.environ["HYDRA_FULL_ERROR"] = "1"
     sys.argv[1:] = resume_in_place(argv)
+    global _outputs_existed
+    _outputs_existed = (Path.cwd() / "outputs").exists()
     try:
         experiment()
     except Exception as exc:  # noqa: BLE001 - composition failures are reported in one line

@@ -164,6 +164,14 @@ def test_cli_prints_one_line_exits_2_and_creates_no_run(tmp_path):
         cwd=tmp_path, capture_output=True, text=True, timeout=300, env=env)
     assert bad.returncode == 2 and "invalid config: algo.lr:" in bad.stderr
     assert sorted(p.name for p in (tmp_path / "outputs").iterdir()) == ["keep"]
+    # In a fresh folder the outputs/ Hydra made goes too: the folder is left as it was.
+    fresh = tmp_path / "fresh"
+    fresh.mkdir()
+    bad = subprocess.run(
+        [sys.executable, "-m", "sasgen", "algo=dsas", "algo.lr=-1", "tracking.enabled=false"],
+        cwd=fresh, capture_output=True, text=True, timeout=300, env=env)
+    assert bad.returncode == 2 and "invalid config: algo.lr:" in bad.stderr
+    assert list(fresh.iterdir()) == []
 
 
 @pytest.mark.parametrize("argv, line", [
