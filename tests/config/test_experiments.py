@@ -79,6 +79,18 @@ def test_experiment_sets_tracking_experiment():
     assert cfg.tracking.experiment == "paper-main"
 
 
+@pytest.mark.parametrize("preset", ["cpu_preset", "fast"])
+def test_the_speed_presets_keep_the_runs_experiment(preset):
+    """A speed preset changes how a run searches, not where it is logged: its runs go to the
+    same MLflow experiment as the run's without it, or to the one the command line names, so
+    one ``experiment=`` reads both in the report (issue 29)."""
+    plain = _compose(["algo=dsas", "domain=teleop"]).tracking.experiment
+    assert _compose([f"experiment={preset}", "algo=dsas", "domain=teleop"]
+                    ).tracking.experiment == plain
+    assert _compose([f"experiment={preset}", "algo=dsas", "domain=teleop",
+                     "tracking.experiment=mine"]).tracking.experiment == "mine"
+
+
 def test_cli_cfg_job_composes():
     env = dict(os.environ, HYDRA_FULL_ERROR="1")
     res = subprocess.run([sys.executable, "-m", "sasgen", "experiment=high_team", "--cfg", "job"],
