@@ -253,6 +253,22 @@ def test_cli_errors_name_the_key(store, tmp_path, capsys):
         parse_args(ExploreConfig, "explore", [])
 
 
+@pytest.mark.parametrize("dims, ranges", [([10], [[0, 1]]),
+                                           ([4, 4, 4], [[0, 1], [0, 1], [0, 1]])])
+def test_an_archive_that_is_not_2d_is_refused_in_one_line(dims, ranges, monkeypatch):
+    """The explorer draws 2-D final archives only (docs/extending.md §1): a run of 1 or 3
+    measures is a usage error naming the count, before the domain is built or replayed."""
+    import sasgen.domains
+
+    run_cfg = compose_config(["domain=teleop"])
+    run_cfg.domain.final_archive.dims, run_cfg.domain.final_archive.ranges = dims, ranges
+    monkeypatch.setattr(sasgen.domains, "build_domain", lambda *a, **k: pytest.fail("built"))
+    cfg = OmegaConf.merge(OmegaConf.structured(ExploreConfig), {"run_id": "r"})
+    with pytest.raises(UsageError, match=rf"^run_id: the explorer draws 2-D final archives, "
+                                         rf"this run's has {len(dims)} measures$"):
+        build_explorer(run_cfg, pd.DataFrame(), cfg=cfg, run={"run_id": "r"})
+
+
 def test_cli_summary_and_exit_status(store, tmp_path, capsys):
     run_id = store.runs[("random", "teleop", 2)]
     assert main([f"run_id={run_id}", f"tracking_uri={store.uri}", f"out={tmp_path / 'c'}",
