@@ -239,8 +239,9 @@ class SurrogateTraining:
     # Early stopping (README, "Fast preset"; fixed-step rounds only): hold `holdout` of the
     # evaluations added since the last retrain out of this round's batches, check both
     # networks' loss on them every `holdout_every` steps, stop a network after
-    # `holdout_patience` checks without a new best, and keep its best weights; `steps` /
-    # `occ_steps` are then the caps. 0 = off (every step of the budget is taken).
+    # `holdout_patience` checks without a new best, and keep its best weights (the optimizer
+    # keeps its last step's state; a checkpoint holds both); `steps` / `occ_steps` are then
+    # the caps. 0 = off (every step of the budget is taken).
     holdout: float = 0.0
     holdout_every: int = 20
     holdout_patience: int = 2

@@ -744,7 +744,10 @@ class _EarlyStop:
 
     :meth:`check` evaluates the held-out loss in eval mode (BatchNorm's running statistics)
     and says whether to stop: after ``holdout_patience`` checks in a row without a new best.
-    :meth:`finish` puts the best weights back and returns the best held-out loss.
+    :meth:`finish` puts the best weights back and returns the best held-out loss. The
+    optimizer's state is not put back: AdamW's moments and step count stay those of the last
+    step taken, and the next round starts from them. That is deterministic and resumes
+    exactly, since :meth:`SurrogateModel.state_dict` holds the weights and the optimizers.
     """
 
     def __init__(self, net: nn.Module, train: Mapping[str, Any]) -> None:

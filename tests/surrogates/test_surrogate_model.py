@@ -557,6 +557,25 @@ def test_early_stop_keeps_the_best_weights():
     assert torch.equal(net.weight, states[1])
 
 
+def test_early_stopping_keeps_the_last_steps_optimizer_state_and_resumes_exactly():
+    """Early stopping puts the best check's weights back, not the optimizers': AdamW's moments
+    and step counts stay those of the last step taken. ``state_dict`` holds both, so a model
+    restored from it (a checkpoint's resume) trains the next round exactly as the original."""
+    ds = dataset(n=80, seed=1)
+    ds.targets[:] = np.random.default_rng(1).normal(size=ds.targets.shape)
+    model = make(cfg=HOLD_CFG)
+    model.trained_rows = 40
+    out = model.train(ds)
+    assert out["pred_steps_taken"] < 200  # it stopped early
+    steps = {int(s["step"]) for s in model.pred_opt.state_dict()["state"].values()}
+    assert steps == {int(out["pred_steps_taken"])}  # the last step's, not the best check's
+    twin = make(cfg=HOLD_CFG, seed=5)
+    twin.load_state_dict(copy.deepcopy(model.state_dict()))
+    ds.add(*synthetic(np.random.default_rng(2), 20, 9, 1))
+    assert model.train(ds)["pred_steps_taken"] == twin.train(ds)["pred_steps_taken"]
+    assert all(torch.equal(v, weights(twin)[k]) for k, v in weights(model).items())
+
+
 def test_early_stopping_stops_before_the_cap_and_is_deterministic():
     """Targets that are noise: the held-out loss stops improving, so both networks stop
     before their caps at a check (every 5 steps); the same seed gives the same weights."""
