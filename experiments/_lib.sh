@@ -112,3 +112,22 @@ timed_one() {
   echo "+ $PYTHON -m sasgen ${args[*]} $*"
   "$PYTHON" -m sasgen "${args[@]}" "$@"
 }
+
+# keep_record <run dir> <dest>: a copy of a finished run's local record (metrics, params, tags,
+# config, final archive, failures), without its checkpoint, surrogate weights and dataset and
+# figures: small enough to keep in git, and `python -m sasgen.tracking.upload` makes it an MLflow
+# run again. A study that spans machines or sessions keeps its finished runs this way.
+keep_record() {
+  rm -rf "$2"
+  mkdir -p "$2"
+  cp -r "$1/." "$2/"
+  rm -rf "$2/checkpoint.pkl" "$2/surrogate" "$2/heatmaps" "$2/sasgen.log"
+}
+
+# upload_kept <dir> <MLflow experiment>: the kept records under <dir> into $URI (those the store
+# holds already, live-tracked or uploaded before, are skipped).
+upload_kept() {
+  echo "+ $PYTHON -m sasgen.tracking.upload tracking.uri=$URI tracking.experiment=$2 $1"
+  if [[ $DRY_RUN == 1 || ! -d $1 ]]; then return 0; fi
+  "$PYTHON" -m sasgen.tracking.upload "tracking.uri=$URI" "tracking.experiment=$2" "$1"
+}

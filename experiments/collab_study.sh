@@ -18,6 +18,11 @@
 #   DOMAINS=collab2 ALGOS="cma_mae dsas" experiments/collab_study.sh
 #   REPORT_ONLY=1 experiments/collab_study.sh         # the report of the runs so far
 #   SMOKE=1 experiments/collab_study.sh               # 1 seed, 60 evaluations, 5 inner iterations
+#   KEEP=experiments/records/collab-study experiments/collab_study.sh
+#     # a study over several machines or sessions: each finished run's record is copied to
+#     # $KEEP (no checkpoint, no surrogate weights; small enough for git), a run with a kept
+#     # record is skipped, and the kept records are uploaded to $URI before the report
+#     # (docs/studies.md §6)
 source "$(dirname "$0")/_lib.sh"
 NAME=$(exp_name collab-study)
 OUT=${OUT:-outputs/$NAME}
@@ -26,6 +31,7 @@ SEEDS=${SEEDS:-"1 2 3"}
 ALGOS=${ALGOS:-"random map_elites cma_mae sas dsas"}
 PRESET=${PRESET:-fast}
 REPORT_ONLY=${REPORT_ONLY:-0}
+KEEP=${KEEP:-}
 BUDGET=2000
 AT="1000,2000"
 EXTRA=()
@@ -38,8 +44,14 @@ mkdir -p "$OUT"
 one() {   # one <key> <overrides...>: a single timed run, alone; skipped when finished
   local key=$1
   shift
+  if [[ -n $KEEP && -e $KEEP/$key/DONE ]]; then echo "= $key: kept record, skipped"; return 0; fi
+  if [[ $DRY_RUN == 1 ]]; then
+    echo "+ $PYTHON -m sasgen tracking.experiment=$NAME budget=$BUDGET $*"
+    return 0
+  fi
   timed_one "$OUT" "$key" "tracking.experiment=$NAME" "budget=$BUDGET" "$@" \
-    || echo "WARNING: run $key failed" >&2
+    || { echo "WARNING: run $key failed" >&2; return 0; }
+  if [[ -n $KEEP ]]; then keep_record "$OUT/$key" "$KEEP/$key"; fi
 }
 
 if [[ $REPORT_ONLY != 1 ]]; then
@@ -55,7 +67,14 @@ if [[ $REPORT_ONLY != 1 ]]; then
     done
   done
 fi
+if [[ -n $KEEP ]]; then upload_kept "$KEEP" "$NAME"; fi
 report "$NAME" "target=[cma_mae@$BUDGET,random@$BUDGET]" "at_evals=[$AT]"
+# the cross-run table (paper Table 1's procedure) needs the surrogates' weights, which kept
+# records leave out: it covers the runs of this machine; the report's surrogate_logged table
+# (each run's final errors on its new evaluations) covers every run
 echo "+ $PYTHON -m sasgen.report.surrogate_table experiment=$NAME tracking.uri=$URI out=$REPORT_DIR/$NAME/surrogate"
-"$PYTHON" -m sasgen.report.surrogate_table "experiment=$NAME" "tracking.uri=$URI" \
-  "out=$REPORT_DIR/$NAME/surrogate"
+if [[ $DRY_RUN != 1 ]]; then
+  "$PYTHON" -m sasgen.report.surrogate_table "experiment=$NAME" "tracking.uri=$URI" \
+    "out=$REPORT_DIR/$NAME/surrogate" \
+    || echo "WARNING: no cross-run surrogate table (fewer than two surrogate runs with weights)" >&2
+fi

@@ -15,6 +15,7 @@ import os
 import signal
 import threading
 import time
+import uuid
 from pathlib import Path
 from typing import Any
 
@@ -27,7 +28,7 @@ from sasgen.checkpoint import save_checkpoint
 from sasgen.domains import Domain
 from sasgen.threads import cpu_model
 from sasgen.tracking import Progress, Sink, Tracker, build_sinks
-from sasgen.tracking.base import flatten
+from sasgen.tracking.base import RUN_UID_TAG, flatten
 
 __all__ = ["run", "build_algorithm", "end_of_run_message", "RunResult", "RunInterrupted",
            "ITR_METRIC"]
@@ -291,7 +292,10 @@ def run(
         _replay_local_record(replaced[0], cfg, domain, output_dir, algo)
     if run_id is None:
         tracker.log_params(_params(cfg, domain, type(algo)))
+        # RUN_UID_TAG names the run in every store it reaches (the live one, and any
+        # ``python -m sasgen.tracking.upload`` of its folder), so an upload skips it there
         tracker.set_tags({"output_dir": str(output_dir), "status": "running",
+                          RUN_UID_TAG: uuid.uuid4().hex,
                           "threads": str(threads), "threads_source": threads_source,
                           **machine_tags(), **(tags or {})})
         if not algo.itr:

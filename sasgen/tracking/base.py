@@ -11,7 +11,7 @@ from typing import Any
 
 log = logging.getLogger("sasgen")
 
-__all__ = ["RECORD_FILES", "Sink", "Tracker", "MemorySink", "JsonlSink", "flatten"]
+__all__ = ["RECORD_FILES", "RUN_UID_TAG", "Sink", "Tracker", "MemorySink", "JsonlSink", "flatten"]
 
 
 def flatten(d: dict, prefix: str = "") -> dict[str, Any]:
@@ -80,6 +80,9 @@ class MemorySink(Sink):
         return [(s, m[key]) for s, m in self.metrics if key in m]
 
 
+#: Tag with a run's unique id, set when the run is created: it is in the run's local record
+#: and in every MLflow store the run reaches (:mod:`sasgen.tracking.upload`).
+RUN_UID_TAG = "sasgen.run_uid"
 #: The files of a run's local record besides ``metrics.jsonl`` (:class:`JsonlSink`): what
 #: ``python -m sasgen.tracking.upload`` needs to rebuild the MLflow run from the folder alone.
 RECORD_FILES = {"params": "params.json", "tags": "tags.json", "artifacts": "artifacts.json"}

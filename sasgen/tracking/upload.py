@@ -9,8 +9,9 @@ and artifacts, so that the report and the UI read it like any tracked run:
 - a study kept as run folders (a study that spans several machines or sessions copies each
   finished run's record and merges them into one store at the end).
 
-An upload is tagged ``sasgen.record`` with a digest of the record, and a record already in the
-experiment is skipped, so the command can be rerun over a growing folder. A run whose folder
+A record already in the experiment is skipped: the run itself, tracked there live (its
+``sasgen.run_uid`` tag), or an earlier upload (that tag, or ``sasgen.record``, a digest of the
+record's params and metrics), so the command can be rerun over a growing folder. A run whose folder
 has no ``DONE`` file is uploaded with the status its record names (``killed``, ``failed``;
 ``running`` becomes KILLED). Artifacts listed in ``artifacts.json`` that are no longer in the
 folder (say a surrogate's weights left out of a copy) are named and skipped.
@@ -29,7 +30,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from sasgen.tracking.base import RECORD_FILES
+from sasgen.tracking.base import RECORD_FILES, RUN_UID_TAG
 
 log = logging.getLogger("sasgen")
 
@@ -104,7 +105,9 @@ def upload_record(folder: str | Path, *, uri: str, experiment: str) -> UploadRes
     if missing_keys:
         raise ValueError(f"{folder}: {RECORD_FILES['params']} lacks {missing_keys}")
     digest = _digest(folder)
-    earlier = runs_tagged(uri, experiment, RECORD_TAG, digest)
+    uid = tags.get(RUN_UID_TAG)
+    earlier = ((runs_tagged(uri, experiment, RUN_UID_TAG, uid) if uid else [])
+               or runs_tagged(uri, experiment, RECORD_TAG, digest))
     if earlier:
         return UploadResult(folder=folder, run_id=earlier[0], skipped=True)
     algo, domain, seed = params["algo.name"], params["domain.name"], params["seed"]

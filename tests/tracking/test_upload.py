@@ -61,6 +61,10 @@ def test_an_uploaded_record_is_the_tracked_run(tmp_path):
     files = _artifacts(a, tracked.run_id)
     assert "archive/final_archive.parquet" in files and _artifacts(b, result.run_id) == files
 
+    # the store that tracked the run live holds it already
+    live = upload_record(tmp_path / "run", uri=first, experiment=EXP)
+    assert live.skipped and live.run_id == tracked.run_id
+    assert rb.data.tags["sasgen.run_uid"] == ra.data.tags["sasgen.run_uid"]
     # rerun over the same folder: the record is there already
     again = upload_record(tmp_path / "run", uri=second, experiment=EXP)
     assert again.skipped and again.run_id == result.run_id
@@ -84,8 +88,8 @@ def test_an_untracked_run_and_a_dead_one_upload_with_their_status(tmp_path, caps
 
     done = run(compose_config(ARGS + ["tracking.enabled=false"]), output_dir=tmp_path / "s" / "a")
     assert json.loads((done.output_dir / "params.json").read_text())["budget"] == "40"
-    # a copy of the record that died mid-run: no DONE, its last status tag "running", and
-    # the final archive not copied
+    # another run's record that died mid-run (made here from a copy): its own uid, no DONE,
+    # its last status tag "running", and the final archive not copied
     dead = tmp_path / "s" / "b"
     dead.mkdir()
     for name in ("params.json", "tags.json", "artifacts.json"):
@@ -93,7 +97,8 @@ def test_an_untracked_run_and_a_dead_one_upload_with_their_status(tmp_path, caps
     rows = (done.output_dir / "metrics.jsonl").read_text().splitlines()
     (dead / "metrics.jsonl").write_text("\n".join(rows[:2]) + "\n")
     tags = json.loads((dead / "tags.json").read_text())
-    (dead / "tags.json").write_text(json.dumps({**tags, "status": "running"}))
+    (dead / "tags.json").write_text(json.dumps({**tags, "status": "running",
+                                                   "sasgen.run_uid": "another-run"}))
 
     uri = _store(tmp_path, "store")
     assert find_records([tmp_path / "s"]) == [done.output_dir, dead]
