@@ -205,9 +205,6 @@ def build_explorer(
 
     fa = run_cfg.domain.final_archive
     dims, ranges = [int(d) for d in fa.dims], [[float(v) for v in r] for r in fa.ranges]
-    if len(dims) != 2:  # refused before the domain is built (docs/extending.md §1)
-        raise UsageError(f"run_id: the explorer draws 2-D final archives, this run's has "
-                         f"{len(dims)} measures")
     domain = build_domain(run_cfg.domain)
     domain_cfg = OmegaConf.to_container(run_cfg.domain, resolve=True, enum_to_str=True)
     ddims = None

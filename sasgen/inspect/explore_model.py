@@ -28,6 +28,7 @@ __all__ = [
     "Selection",
     "block_dims",
     "cell_colors",
+    "heatmap_view",
     "objective_label",
     "outcome_lines",
     "page_model",
@@ -213,6 +214,53 @@ def _json_safe(obj: Any) -> Any:
     return obj
 
 
+def heatmap_view(dims: Sequence[int], ranges: Sequence[Sequence[float]], labels: Sequence[str],
+                 index: np.ndarray, objective: np.ndarray) -> tuple[dict[str, Any], np.ndarray,
+                                                                     np.ndarray]:
+    """The 2-D picture of a final archive of any measure count, as the report's heatmaps draw
+    it (`docs/extending.md` §1): one or two measures as they are (one measure: a single row);
+    three or more projected onto the first two, each square showing the best elite over the
+    other measures (ties to the lower flat cell index), as in the report's max-projections.
+
+    Args:
+        dims: Final-archive cells per measure.
+        ranges: ``(low, high)`` per measure.
+        labels: Axis text per measure.
+        index: Flat cell index per elite.
+        objective: Objective per elite.
+
+    Returns:
+        ``(view, xy, shown)``: the view (``dims`` and ``ranges`` of its two axes, the second
+        ``None`` for one measure, ``labels``, and ``projection``, the sentence that says what a
+        square shows, or None), each elite's square ``(i, j)``, and whether it is the one drawn
+        there.
+    """
+    dims = tuple(int(d) for d in dims)
+    grid = (np.stack(np.unravel_index(index.astype(np.int64), dims), axis=1) if len(index)
+            else np.zeros((0, len(dims)), np.int64))
+    shown = np.ones(len(index), dtype=bool)
+    if len(dims) == 1:
+        xy = np.stack([grid[:, 0], np.zeros(len(index), np.int64)], axis=1)
+        view = {"dims": [dims[0], 1], "ranges": [list(ranges[0]), None],
+                "labels": [labels[0], ""], "projection": None}
+        return view, xy, shown
+    xy = grid[:, :2]
+    projection = None
+    if len(dims) > 2:
+        best: dict[tuple[int, int], int] = {}
+        for r in np.lexsort((index, -objective)):  # best objective first, ties by cell index
+            best.setdefault((int(xy[r, 0]), int(xy[r, 1])), int(r))
+        shown[:] = False
+        shown[list(best.values())] = True
+        others = ", ".join(labels[2:])
+        projection = (f"{len(dims)} measures: the heatmap shows the first two; each square is "
+                      f"the best elite over the others ({others}), as in the report's "
+                      f"heatmaps. Every elite is in the cell list and the replay commands.")
+    view = {"dims": list(dims[:2]), "ranges": [list(r) for r in ranges[:2]],
+            "labels": list(labels[:2]), "projection": projection}
+    return view, xy, shown
+
+
 def page_model(
     archive: pd.DataFrame,
     *,
@@ -247,7 +295,8 @@ def page_model(
 
     Returns:
         ``{"run", "archive", "cells", "scenarios", "counts"}``; ``cells`` lists every elite
-        with its numbers, colour, replay command and whether it is rendered.
+        with its numbers, colour, replay command, whether it is rendered, and its square of the
+        heatmap (``xy``, ``shown``: :func:`heatmap_view`, ``archive["view"]``).
     """
     run_id = str(run["run_id"])
     vmin, vmax = (float(v) for v in objective_range)
@@ -260,19 +309,21 @@ def page_model(
                                                                                         np.int64)
     colors = cell_colors(obj, vmin=vmin, vmax=vmax, cmap=cmap)
     reasons = {s.index: list(s.reasons) for s in selections}
+    labels = [f"{name}: {text}" for name, text in
+              zip(measure_names, measure_labels or measure_names)]
+    view, xy, shown = heatmap_view(dims, ranges, labels, index, obj)
     cells = []
     for r in range(len(archive)):
         cell = [int(v) for v in np.unravel_index(int(index[r]), tuple(dims))]
         cells.append({
-            "index": int(index[r]), "cell": cell, "objective": float(obj[r]),
+            "index": int(index[r]), "cell": cell, "xy": [int(v) for v in xy[r]],
+            "shown": bool(shown[r]), "objective": float(obj[r]),
             "measures": [float(v) for v in meas[r]], "seed": int(seeds[r]),
             "color": colors[r], "rendered": int(index[r]) in scenarios,
             "reasons": reasons.get(int(index[r]), []),
             "replay": replay_command(run_id, cell, tracking_uri=tracking_uri),
         })
     verdicts = [str(s.get("verdict")) for s in scenarios.values()]
-    labels = [f"{name}: {text}" for name, text in
-              zip(measure_names, measure_labels or measure_names)]
     n_cells = int(np.prod([int(d) for d in dims]))
     from matplotlib import colormaps
     from matplotlib.colors import to_hex
@@ -282,7 +333,7 @@ def page_model(
         "archive": {
             "dims": [int(d) for d in dims],
             "ranges": [[float(lo), float(hi)] for lo, hi in ranges],
-            "measure_names": list(measure_names), "measure_labels": labels,
+            "measure_names": list(measure_names), "measure_labels": labels, "view": view,
             "objective": dict(objective), "vmin": vmin, "vmax": vmax,
             "colorbar": [to_hex(colormaps[cmap](x)) for x in np.linspace(0, 1, 11)],
             "elites": len(archive), "cells": n_cells,

@@ -253,20 +253,50 @@ def test_cli_errors_name_the_key(store, tmp_path, capsys):
         parse_args(ExploreConfig, "explore", [])
 
 
-@pytest.mark.parametrize("dims, ranges", [([10], [[0, 1]]),
-                                           ([4, 4, 4], [[0, 1], [0, 1], [0, 1]])])
-def test_an_archive_that_is_not_2d_is_refused_in_one_line(dims, ranges, monkeypatch):
-    """The explorer draws 2-D final archives only (docs/extending.md §1): a run of 1 or 3
-    measures is a usage error naming the count, before the domain is built or replayed."""
-    import sasgen.domains
+def archive_of(cells: dict[tuple[int, ...], float], dims: tuple[int, ...]) -> pd.DataFrame:
+    """A synthetic final archive of any measure count: one elite per cell, measure k at the
+    cell's k-th index + 0.5."""
+    rows = []
+    for cell, obj in cells.items():
+        row = {"index": int(np.ravel_multi_index(cell, dims)), "objective": obj, "seed": 7}
+        row.update({f"measures_{k}": v + 0.5 for k, v in enumerate(cell)})
+        row.update({f"solution_{k}": float(k) for k in range(3)})
+        rows.append(row)
+    return pd.DataFrame(rows)
 
-    run_cfg = compose_config(["domain=teleop"])
-    run_cfg.domain.final_archive.dims, run_cfg.domain.final_archive.ranges = dims, ranges
-    monkeypatch.setattr(sasgen.domains, "build_domain", lambda *a, **k: pytest.fail("built"))
-    cfg = OmegaConf.merge(OmegaConf.structured(ExploreConfig), {"run_id": "r"})
-    with pytest.raises(UsageError, match=rf"^run_id: the explorer draws 2-D final archives, "
-                                         rf"this run's has {len(dims)} measures$"):
-        build_explorer(run_cfg, pd.DataFrame(), cfg=cfg, run={"run_id": "r"})
+
+def nd_model(cells, dims, names):
+    return page_model(archive_of(cells, dims), run={"run_id": "r1", "algo": "random",
+                                                    "domain": "toy", "seed": 1, "top": 0},
+                      dims=dims, ranges=[(0, d) for d in dims], measure_names=names,
+                      objective={"label": "objective", "unit": "", "meaning": ""},
+                      objective_range=(0.0, 10.0), selections=[], scenarios={})
+
+
+def test_three_measures_show_the_best_elite_over_the_third():
+    """3+ measures (docs/extending.md §1): the heatmap is the first two, each square the best
+    elite over the others, ties to the lower flat index; every elite stays in the cell list
+    with its full cell and replay command."""
+    model = nd_model({(1, 2, 0): 4.0, (1, 2, 3): 7.0, (1, 2, 2): 7.0, (0, 0, 1): 2.0},
+                     (2, 3, 4), ["a", "b", "c"])
+    view = model["archive"]["view"]
+    assert view["dims"] == [2, 3] and view["ranges"] == [[0.0, 2.0], [0.0, 3.0]]
+    assert view["labels"] == ["a: a", "b: b"] and "(c: c)" in view["projection"]
+    cells = {tuple(c["cell"]): c for c in model["cells"]}
+    assert {k for k, c in cells.items() if c["shown"]} == {(1, 2, 2), (0, 0, 1)}
+    assert cells[(1, 2, 3)]["xy"] == [1, 2] and not cells[(1, 2, 3)]["shown"]
+    assert cells[(1, 2, 3)]["replay"].endswith("cell=1,2,3")
+    assert cells[(1, 2, 3)]["measures"] == [1.5, 2.5, 3.5]
+
+
+def test_one_measure_is_a_single_row():
+    model = nd_model({(0,): 1.0, (4,): 3.0}, (5,), ["a"])
+    view = model["archive"]["view"]
+    assert view["dims"] == [5, 1] and view["ranges"][1] is None and view["projection"] is None
+    assert sorted(c["xy"] for c in model["cells"]) == [[0, 0], [4, 0]]
+    assert all(c["shown"] for c in model["cells"])
+    two = nd_model({(0, 1): 1.0}, (2, 2), ["a", "b"])["archive"]["view"]
+    assert two["dims"] == [2, 2] and two["projection"] is None
 
 
 def test_cli_summary_and_exit_status(store, tmp_path, capsys):

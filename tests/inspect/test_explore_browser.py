@@ -170,3 +170,29 @@ def test_mismatch_banner(browser, store, tmp_path):
     assert blocked == [] and errors == []
     page.close()
 
+
+def test_a_three_measure_archive_draws_its_projection(browser, tmp_path):
+    """A final archive of three measures: one square per (first, second) cell pair, the best
+    elite over the third, and a click shows that elite's full cell."""
+    from test_explore import nd_model
+
+    from sasgen.inspect.explore import write_page
+
+    model = nd_model({(1, 2, 0): 4.0, (1, 2, 3): 7.0, (1, 2, 2): 7.0, (0, 0, 1): 2.0},
+                     (2, 3, 4), ["a", "b", "c"])
+    path = write_page(model, {}, tmp_path / "three.html")
+    blocked: list[str] = []
+    page, errors = _offline_page(browser, blocked)
+    page.goto(path.as_uri())
+    page.wait_for_selector("body[data-ready=true]", timeout=15_000)
+    assert page.locator("#heatmap rect.cell").count() == 2
+    assert page.locator('#heatmap rect[data-cell="1,2,3"]').count() == 0
+    assert "3 measures" in page.inner_text("#projection")
+    page.hover('#heatmap rect[data-cell="1,2,2"]')
+    assert "cell (1, 2, 2)" in page.inner_text("#tooltip")
+    page.click('#heatmap rect[data-cell="1,2,2"]')
+    assert page.inner_text("#detail-title") == "Cell (1, 2, 2)"
+    assert page.get_attribute("#replay-cmd", "value").endswith("cell=1,2,2")
+    _save_shot(page, tmp_path, "explorer_three_measures.png")
+    assert blocked == [] and errors == []
+    page.close()
