@@ -114,14 +114,15 @@ timed_one() {
 }
 
 # keep_record <run dir> <dest>: a copy of a finished run's local record (metrics, params, tags,
-# config, final archive, failures), without its checkpoint, surrogate weights and dataset and
-# figures: small enough to keep in git, and `python -m sasgen.tracking.upload` makes it an MLflow
+# config, final archive, failures), without its checkpoint, search archive, surrogate weights
+# and dataset and figures (about 0.2 MB a collaboration run): small enough to keep in git, and `python -m sasgen.tracking.upload` makes it an MLflow
 # run again. A study that spans machines or sessions keeps its finished runs this way.
 keep_record() {
   rm -rf "$2"
   mkdir -p "$2"
   cp -r "$1/." "$2/"
-  rm -rf "$2/checkpoint.pkl" "$2/surrogate" "$2/heatmaps" "$2/sasgen.log"
+  rm -rf "$2/checkpoint.pkl" "$2/surrogate" "$2/heatmaps" "$2/sasgen.log" \
+    "$2/archive/search_archive.parquet"
 }
 
 # upload_kept <dir> <MLflow experiment>: the kept records under <dir> into $URI (those the store
