@@ -28,7 +28,7 @@ from sasgen.checkpoint import save_checkpoint
 from sasgen.domains import Domain
 from sasgen.threads import cpu_model
 from sasgen.tracking import Progress, Sink, Tracker, build_sinks
-from sasgen.tracking.base import RUN_UID_TAG, flatten
+from sasgen.tracking.base import RUN_UID_TAG, flatten, metric_rows
 
 __all__ = ["run", "build_algorithm", "end_of_run_message", "RunResult", "RunInterrupted",
            "ITR_METRIC"]
@@ -121,17 +121,13 @@ def _replay_local_record(sink: Sink, cfg: DictConfig, domain: Domain, output_dir
                          algo: SearchAlgorithm) -> None:
     """Fills a new MLflow run (its store lost the resumed run) from the local record: params,
     tags and every metric row of ``metrics.jsonl`` up to the checkpoint's iteration."""
-    import json
-
     sink.log_params(_params(cfg, domain, type(algo)))
     sink.set_tags({"output_dir": str(output_dir), "resumed_at_itr": str(algo.itr)})
     path = output_dir / "metrics.jsonl"
     if path.exists():
-        for line in path.read_text().splitlines():
-            row = json.loads(line)
-            step = int(row.pop("step"))
-            if row.get(ITR_METRIC, 0) <= algo.itr:
-                sink.log_metrics({k: float(v) for k, v in row.items() if v is not None}, step)
+        for step, metrics in metric_rows(path):
+            if metrics.get(ITR_METRIC, 0) <= algo.itr:
+                sink.log_metrics(metrics, step)
 
 
 def _write_artifacts(algo: SearchAlgorithm, cfg: DictConfig, output_dir: Path) -> list[tuple[Path, str]]:

@@ -11,7 +11,7 @@ from typing import Any
 
 log = logging.getLogger("sasgen")
 
-__all__ = ["RECORD_FILES", "RUN_UID_TAG", "Sink", "Tracker", "MemorySink", "JsonlSink", "flatten"]
+__all__ = ["RECORD_FILES", "RUN_UID_TAG", "metric_rows", "Sink", "Tracker", "MemorySink", "JsonlSink", "flatten"]
 
 
 def flatten(d: dict, prefix: str = "") -> dict[str, Any]:
@@ -130,6 +130,17 @@ class JsonlSink(Sink):
         with open(self.path, "a") as f:
             f.write(json.dumps(row) + "\n")
             f.flush()
+
+
+def metric_rows(path: str | os.PathLike):
+    """``(step, metrics)`` per line of a local ``metrics.jsonl`` (:class:`JsonlSink`), the
+    missing (NaN) values left out: what a lost MLflow run is rebuilt from (a resume, and
+    :mod:`sasgen.tracking.upload`)."""
+    for line in Path(path).read_text().splitlines():
+        if line.strip():
+            row = json.loads(line)
+            step = int(row.pop("step"))
+            yield step, {k: float(v) for k, v in row.items() if v is not None}
 
 
 class Tracker:

@@ -30,7 +30,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from sasgen.tracking.base import RECORD_FILES, RUN_UID_TAG
+from sasgen.tracking.base import RECORD_FILES, RUN_UID_TAG, metric_rows
 
 log = logging.getLogger("sasgen")
 
@@ -115,12 +115,8 @@ def upload_record(folder: str | Path, *, uri: str, experiment: str) -> UploadRes
                       tags={"algo": algo, "domain": domain, "seed": seed, RECORD_TAG: digest})
     sink.log_params(params)
     sink.set_tags({**tags, "sasgen.uploaded_from": str(folder.resolve())})
-    for line in (folder / "metrics.jsonl").read_text().splitlines():
-        if not line.strip():
-            continue
-        row = json.loads(line)
-        step = int(row.pop("step"))
-        sink.log_metrics({k: float(v) for k, v in row.items() if v is not None}, step)
+    for step, metrics in metric_rows(folder / "metrics.jsonl"):
+        sink.log_metrics(metrics, step)
     missing = []
     for rel, artifact_dir in _read(folder, "artifacts").items():
         path = folder / rel
