@@ -114,8 +114,12 @@ def at_evals_markdown(tables: Sequence[tuple[int, pd.DataFrame, pd.DataFrame]], 
         lines += [markdown_table(["domain", "algorithm", "n", "seeds", "at evaluations",
                                   "QD-score", "coverage", "normalized QD-score"], rows), ""]
         if len(sig):
-            srows = [[r["domain"], r["a"], r["b"], f"{r['diff']:+.2f}", f"{r['t']:.2f}",
-                      _p(r["p"]), _p(r["p_holm"]), "yes" if r["significant"] else "no"]
+            # A group of one run has no test: its t, p and verdict read "–", not "nan"/"no".
+            srows = [[r["domain"], r["a"], r["b"], f"{r['diff']:+.2f}",
+                      f"{r['t']:.2f}" if math.isfinite(r["t"]) else "–",
+                      _p(r["p"]), _p(r["p_holm"]),
+                      ("yes" if r["significant"] else "no") if math.isfinite(r["p_holm"])
+                      else "–"]
                      for _, r in sig.iterrows()]
             lines += [f"Pairwise tests of the QD-score at {evals:,} evaluations:", "",
                       markdown_table(["domain", "A", "B", "mean A − mean B", "t", "p",

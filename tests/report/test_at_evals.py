@@ -83,3 +83,30 @@ def test_at_20_the_values_are_the_logged_ones(at_report, store):
     md = (at_report.out / "at_evals.md").read_text()
     assert "## At 20 evaluations" in md and "## At 40 evaluations" in md
     assert "Pairwise tests of the QD-score at 40 evaluations" in md
+
+
+def test_untestable_pairs_read_as_dashes_not_nan():
+    # one run per group (a study's first seed): no t, no p, no verdict, "–" in every column
+    from sasgen.report.at_evals import at_evals_markdown
+    from sasgen.report.tables import qd_table
+
+    def run(algo, seed, qd):
+        r = _run(algo, seed, 600, qd)
+        r.params.update({"domain.final_archive.dims": "[10, 10]",
+                         "facts.objective_range": "[0.0, 10.0]"})
+        return r
+
+    one = [Group(domain="toy", label=a, algo=a, budget=600, runs=[run(a, 1, q)])
+           for a, q in (("dsas", 30.0), ("random", 20.0))]
+    two = [Group(domain="toy", label=a, algo=a, budget=600,
+                 runs=[run(a, s, q + s) for s in (1, 2)])
+           for a, q in (("dsas", 30.0), ("random", 20.0))]
+    md1 = at_evals_markdown([(600, qd_table(one), significance_table(one))],
+                            experiment="x", alpha=0.05)
+    row = next(line for line in md1.splitlines() if line.startswith("| toy | dsas | random"))
+    assert row.split(" | ")[3:] == ["+10.00", "–", "–", "–", "– |"]
+    assert "nan" not in md1
+    md2 = at_evals_markdown([(600, qd_table(two), significance_table(two))],
+                            experiment="x", alpha=0.05)
+    row = next(line for line in md2.splitlines() if line.startswith("| toy | dsas | random"))
+    assert row.split(" | ")[4] != "–" and row.endswith(("| yes |", "| no |"))
