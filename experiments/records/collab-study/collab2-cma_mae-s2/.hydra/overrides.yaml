@@ -1,0 +1,7 @@
+- tracking.uri=sqlite:////work/collab_study/mlflow.db
+- progress=false
+- tracking.experiment=collab-study
+- budget=2000
+- algo=cma_mae
+- domain=collab2
+- seed=2
