@@ -1,0 +1,8 @@
+- tracking.uri=sqlite:////work/collab_study/mlflow.db
+- progress=false
+- tracking.experiment=collab-study
+- budget=2000
+- experiment=fast
+- algo=dsas
+- domain=collab2
+- seed=2
