@@ -8,7 +8,7 @@
 #   SWEEP_ROOT=multirun          Hydra sweep folders (SWEEP_ROOT/<experiment>/<time>)
 #   PYTHON=python
 #   DRY_RUN=0|1                  1: print the sweep / report commands without running them
-#                                (tests/report/test_experiments.py validates every smoke job)
+#                                (tests/config/test_experiments.py validates every smoke job)
 set -euo pipefail
 
 URI=${URI:-sqlite:///mlflow.db}
@@ -103,12 +103,17 @@ study() {
 # timed_one <out dir> <key> [overrides...]: one run in <out dir>/<key>, skipped when it
 # finished (its DONE file); a run that died starts again from scratch, so its clock stays one
 # piece. The scripts that time their runs call it one run after another (each run alone).
+# Every timed run gets threads=$TIMED_THREADS (default: the CPUs it may use): without it the
+# threads rule counts the CPUs busy when the run starts, so another process at that moment
+# would give the run fewer evaluation processes and a clock that is not comparable
+# (docs/studies.md §6).
 timed_one() {
   local dir="$1/$2" key=$2
   shift 2
   if [[ -e $dir/DONE ]]; then echo "= $key: finished, skipped"; return 0; fi
   rm -rf "$dir"
-  local args=("tracking.uri=$URI" "progress=false" "hydra.run.dir=$dir")
+  local args=("tracking.uri=$URI" "progress=false" "hydra.run.dir=$dir"
+              "threads=${TIMED_THREADS:-$(env -u OMP_NUM_THREADS -u OMP_THREAD_LIMIT nproc)}")
   echo "+ $PYTHON -m sasgen ${args[*]} $*"
   "$PYTHON" -m sasgen "${args[@]}" "$@"
 }

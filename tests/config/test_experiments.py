@@ -168,3 +168,21 @@ def test_smoke_ablation_end_to_end(tmp_path):
     assert (table["n"] == 2).all()
     sig = pd.read_csv(tmp_path / "r" / "paper-ablation-reg-smoke" / "significance.csv")
     assert len(sig) == 6
+
+
+def test_a_timed_run_fixes_its_thread_count(tmp_path):
+    """timed_one passes threads= itself: a timed run's evaluation processes do not depend on
+    what else is busy when it starts (the threads rule's load count)."""
+    stub = tmp_path / "py"
+    stub.write_text("#!/usr/bin/env bash\necho \"ARGS $*\"\n")
+    stub.chmod(0o755)
+    script = f'source "{EXPERIMENTS}/_lib.sh"; timed_one "{tmp_path}/out" k1 algo=random'
+    cpus = len(os.sched_getaffinity(0))
+    for env_extra, want in (({"OMP_NUM_THREADS": "1"}, f"threads={cpus}"),
+                            ({"TIMED_THREADS": "3"}, "threads=3")):
+        env = dict(os.environ, PYTHON=str(stub), URI="sqlite:///x.db", **env_extra)
+        res = subprocess.run(["bash", "-c", script], env=env, capture_output=True, text=True,
+                             timeout=30)
+        assert res.returncode == 0, res.stderr
+        args = next(line for line in res.stdout.splitlines() if line.startswith("ARGS"))
+        assert want in args.split() and "algo=random" in args.split()
