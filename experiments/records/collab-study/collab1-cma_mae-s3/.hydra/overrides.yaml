@@ -1,0 +1,8 @@
+- tracking.uri=sqlite:////work/collab_study/mlflow.db
+- progress=false
+- threads=2
+- tracking.experiment=collab-study
+- budget=2000
+- algo=cma_mae
+- domain=collab1
+- seed=3
