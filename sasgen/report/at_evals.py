@@ -27,7 +27,7 @@ import numpy as np
 import pandas as pd
 
 from sasgen.report.runs import Group, RunRecord
-from sasgen.report.tables import _QD_METRICS, markdown_table
+from sasgen.report.tables import _QD_METRICS, fmt_finite, markdown_table
 
 __all__ = ["AT_METRICS", "at_evals_markdown", "collect_at_histories", "groups_at", "metrics_at"]
 
@@ -116,7 +116,7 @@ def at_evals_markdown(tables: Sequence[tuple[int, pd.DataFrame, pd.DataFrame]], 
         if len(sig):
             # A group of one run has no test: its t, p and verdict read "–", not "nan"/"no".
             srows = [[r["domain"], r["a"], r["b"], f"{r['diff']:+.2f}",
-                      f"{r['t']:.2f}" if math.isfinite(r["t"]) else "–",
+                      fmt_finite(r["t"]),
                       _p(r["p"]), _p(r["p_holm"]),
                       ("yes" if r["significant"] else "no") if math.isfinite(r["p_holm"])
                       else "–"]

@@ -22,6 +22,7 @@ __all__ = [
     "SURROGATE_METRICS",
     "budget_text",
     "comparable",
+    "fmt_finite",
     "fmt_mean_se",
     "incomparable_pairs",
     "logged_surrogate_table",
@@ -55,6 +56,11 @@ def budget_text(group: Group) -> str:
 def count(n: int, noun: str) -> str:
     """``1 run``, ``2 runs``: a count with its noun in the right number."""
     return f"{n} {noun}" if n == 1 else f"{n} {noun}s"
+
+
+def fmt_finite(value: float, spec: str = ".2f") -> str:
+    """``value`` formatted with ``spec``; ``"–"`` where it is nan or infinite (no test)."""
+    return format(value, spec) if math.isfinite(value) else "–"
 
 
 def fmt_mean_se(mean: float, se: float, digits: int = 2) -> str:
@@ -254,7 +260,7 @@ def significance_markdown(df: pd.DataFrame, *, experiment: str, alpha: float,
         sub = df[df["domain"] == domain]
         rows = [[names.label(r["a"]), names.label(r["b"]), f"{int(r['n_a'])} / {int(r['n_b'])}",
                  f"{r['diff']:.2f}" if math.isfinite(r["diff"]) else "–",
-                 f"{r['t']:.2f}" if math.isfinite(r["t"]) else "–",
+                 fmt_finite(r["t"]),
                  _fmt_p(r["p"]), _fmt_p(r["p_holm"]), "*" if r["significant"] else ""]
                 for _, r in sub.iterrows()]
         parts += [f"## {names.domain(domain)}\n",
